@@ -1,0 +1,7 @@
+"""``python -m cogmodel`` is the ``cogmodel`` command."""
+
+import sys
+
+from cogmodel.cli import main
+
+sys.exit(main())

@@ -1,0 +1,47 @@
+"""The ``cogmodel`` command. It only parses arguments and calls the API.
+
+Each subcommand lives in ``cogmodel/commands/<name>.py`` with ``add_arguments(parser)`` and
+``run(args) -> int``; add its module name to :data:`COMMANDS` to register it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from cogmodel.errors import CogmodelError
+
+#: Subcommand modules under cogmodel.commands, in the order ``--help`` lists them.
+COMMANDS: tuple[str, ...] = ("problems",)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="cogmodel",
+        description="Model of how people re-arrange block towers (Yildirim et al., CogSci 2017).",
+    )
+    sub = parser.add_subparsers(dest="command", required=True)
+    for name in COMMANDS:
+        module = importlib.import_module(f"cogmodel.commands.{name}")
+        doc = (module.__doc__ or "").strip().splitlines()[0]
+        p = sub.add_parser(name, help=doc, description=doc)
+        module.add_arguments(p)
+        p.set_defaults(_run=module.run)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args._run(args) or 0)
+    except CogmodelError as exc:
+        print(f"cogmodel: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("cogmodel: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""One module per ``cogmodel`` subcommand (see cogmodel.cli)."""
