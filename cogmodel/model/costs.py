@@ -1,0 +1,73 @@
+"""Cost parts: what a plan costs, computed from its :class:`PlanOutcome`.
+
+Each cost is a frozen dataclass whose fields are its parameters, so two costs are equal exactly
+when they compute the same thing (and a variant's cache key and report label follow).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import ClassVar, Protocol
+
+from cogmodel.model.outcome import PlanOutcome
+
+#: Effort (J s) that counts as one cost unit: the mean effort of one timestamp of the paper's
+#: plans (measured by ``benchmarks/bench_predict.py`` over all solutions of the 34 problems), so
+#: that an effort cost is on the same scale as the makespan s and beta means the same for both.
+EFFORT_UNIT = 1.0
+
+
+class Cost(Protocol):
+    """A plan's cost; ``needs_geometry`` says whether it reads the motion."""
+
+    name: ClassVar[str]
+    needs_geometry: ClassVar[bool]
+
+    def __call__(self, outcome: PlanOutcome) -> float: ...
+
+
+@dataclass(frozen=True)
+class Makespan:
+    """s, the paper's symbolic complexity: the number of timestamps."""
+
+    name: ClassVar[str] = "s"
+    needs_geometry: ClassVar[bool] = False
+
+    def __call__(self, outcome: PlanOutcome) -> float:
+        return float(outcome.plan.makespan)
+
+
+@dataclass(frozen=True)
+class FullCost:
+    """f, the paper's full cost: s plus a surcharge per multi-block move and per recovered fall."""
+
+    multi_block: float = 0.5
+    fall: float = 0.5
+    name: ClassVar[str] = "f"
+    needs_geometry: ClassVar[bool] = False
+
+    def __call__(self, outcome: PlanOutcome) -> float:
+        plan = outcome.plan
+        return (
+            plan.makespan
+            + self.multi_block * plan.multi_block_moves
+            + self.fall * outcome.recoverable_falls
+        )
+
+
+@dataclass(frozen=True)
+class Effort:
+    """The motion's effort in units of ``unit`` J s (see :data:`EFFORT_UNIT`)."""
+
+    unit: float = EFFORT_UNIT
+    name: ClassVar[str] = "effort"
+    needs_geometry: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        if self.unit <= 0:
+            raise ValueError(f"Effort.unit must be positive, got {self.unit}")
+
+    def __call__(self, outcome: PlanOutcome) -> float:
+        if outcome.effort is None:
+            raise ValueError(f"plan of problem {outcome.plan.problem} has no motion to score")
+        return outcome.effort / self.unit

@@ -1,0 +1,115 @@
+"""Model variants as compositions of parts: plan set, physics, cost and choice rule.
+
+As in PyDDM, every part is a small frozen value with declared parameters, so a lesion is a swap
+of one part (:meth:`Variant.swap`) and two variants are equal exactly when their parts are. The
+name is a label only; it takes no part in equality, so a renamed copy shares cached results.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, replace
+from typing import Literal
+
+from cogmodel.errors import CogmodelError
+from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
+from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
+
+PLAN_SETS: tuple[str, ...] = ("efficient", "all")
+PHYSICS_ENGINES: tuple[str, ...] = ("none", "dart", "pymunk")
+
+
+@dataclass(frozen=True)
+class PlanSet:
+    """Which symbolic solutions a variant considers: ``efficient`` (Place only when no Fix is
+    available) or ``all``."""
+
+    which: Literal["efficient", "all"] = "efficient"
+
+    def __post_init__(self) -> None:
+        if self.which not in PLAN_SETS:
+            raise ValueError(f"plan set must be one of {PLAN_SETS}, got {self.which!r}")
+
+
+@dataclass(frozen=True)
+class Physics:
+    """How intermediate configurations are checked: ``none`` (symbolic variants), ``dart`` (the
+    paper) or ``pymunk`` (2D ablation)."""
+
+    engine: Literal["none", "dart", "pymunk"] = "dart"
+
+    def __post_init__(self) -> None:
+        if self.engine not in PHYSICS_ENGINES:
+            raise ValueError(f"physics must be one of {PHYSICS_ENGINES}, got {self.engine!r}")
+
+
+def _describe(part: object) -> str:
+    params = ", ".join(f"{f.name}={getattr(part, f.name)!r}" for f in fields(part))  # type: ignore[arg-type]
+    return f"{type(part).__name__}({params})"
+
+
+@dataclass(frozen=True)
+class Variant:
+    """One model: which plans, checked how, scored how, turned into P(one hand) how."""
+
+    name: str = field(compare=False)
+    plan_set: PlanSet
+    physics: Physics
+    cost: Cost
+    choice: ChoiceRule
+
+    @property
+    def needs_geometry(self) -> bool:
+        """Physics checks the geometric solution's configurations; effort reads its motion."""
+        return self.physics.engine != "none" or self.cost.needs_geometry
+
+    def swap(self, name: str, **parts: object) -> Variant:
+        """A lesion or extension: this variant with some parts replaced, under a new name."""
+        return replace(self, name=name, **parts)
+
+    def describe(self) -> str:
+        return ", ".join(
+            f"{f}={_describe(getattr(self, f))}" for f in ("plan_set", "physics", "cost", "choice")
+        )
+
+
+def _v(name: str, plans: str, physics: str, cost: Cost) -> Variant:
+    return Variant(name, PlanSet(plans), Physics(physics), cost, SumRule())  # type: ignore[arg-type]
+
+
+SYMBOLIC = _v("symbolic", "all", "none", Makespan())
+SYMBOLIC_EFFICIENT = _v("symbolic-efficient", "efficient", "none", Makespan())
+FULL = _v("full", "all", "dart", FullCost())
+FULL_EFFICIENT = _v("full-efficient", "efficient", "dart", FullCost())
+FULL_PYMUNK = _v("full-pymunk", "all", "pymunk", FullCost())
+FULL_EFFICIENT_PYMUNK = _v("full-efficient-pymunk", "efficient", "pymunk", FullCost())
+EFFORT = _v("effort", "all", "dart", Effort())
+EFFORT_EFFICIENT = _v("effort-efficient", "efficient", "dart", Effort())
+FULL_EFFICIENT_MEAN = FULL_EFFICIENT.swap("full-efficient-mean", choice=MeanRule())
+
+#: The named variants: the paper's four lesion models first, then the ablations.
+PRESETS: dict[str, Variant] = {
+    v.name: v
+    for v in (
+        SYMBOLIC,
+        SYMBOLIC_EFFICIENT,
+        FULL,
+        FULL_EFFICIENT,
+        FULL_PYMUNK,
+        FULL_EFFICIENT_PYMUNK,
+        EFFORT,
+        EFFORT_EFFICIENT,
+        FULL_EFFICIENT_MEAN,
+    )
+}
+#: The paper's four models (Figure 3).
+PAPER_VARIANTS: tuple[str, ...] = ("symbolic", "symbolic-efficient", "full", "full-efficient")
+
+
+def preset(name: str) -> Variant:
+    """A named variant; the error lists the known names."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise CogmodelError(
+            f"unknown variant {name!r}; known variants: {', '.join(PRESETS)}"
+        ) from None
