@@ -13,7 +13,7 @@ import sys
 from cogmodel.errors import CogmodelError
 
 #: Subcommand modules under cogmodel.commands, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("problems",)
+COMMANDS: tuple[str, ...] = ("problems", "stability")
 
 
 def build_parser() -> argparse.ArgumentParser:

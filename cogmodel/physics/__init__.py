@@ -1,0 +1,27 @@
+"""Stage 4: is a configuration physically stable? DART in 3D (main), pymunk in 2D (ablation).
+
+The paper: "physically instantiating it in a physics engine and measuring the total kinetic
+energy over a total simulation duration of 1 sec with a burn-in period of 100 msecs. We reject a
+solution if the total kinetic energy exceeds an empirically determined threshold of 0.1 joules."
+
+"Total" has to mean a sum over time: a toppling 50 g block never holds more than ~0.012 J at
+any instant, so no instantaneous reading could reach 0.1 J. The statistic here is the sum of the
+free blocks' kinetic energy (translational + rotational) sampled every 1 ms (1 kHz, linearly
+interpolated between engine steps, so it does not depend on the engine's step) at
+t = 0.1, 0.101, ..., 0.999 s, in joules. Resting scenes read ~0 (below 1e-6 J); a block toppling
+from a tower reads ~1 J; the threshold 0.1 J sits between them (the benchmark prints both).
+Threshold, duration, burn-in and sampling rate are :class:`StabilitySettings` fields with these
+defaults.
+
+A check stops early once its verdict is certain: the sum has passed the threshold (it only
+grows), or, after the burn-in, the blocks have been still for 50 ms (total kinetic energy below
+1e-7 J, i.e. a 50 g block slower than 2 mm/s, and not growing, which rules out the slow start of
+a topple from near balance), so that even the largest energy seen in that window, held for the
+rest of the second, would stay far under the threshold. ``settle=True`` runs an unstable scene
+on until it is still, for the poses the blocks fall into.
+"""
+
+from cogmodel.physics.check import check_stability
+from cogmodel.physics.result import ENGINES, StabilityResult, StabilitySettings
+
+__all__ = ["ENGINES", "StabilityResult", "StabilitySettings", "check_stability"]

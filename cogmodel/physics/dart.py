@@ -1,0 +1,157 @@
+"""The main engine: DART, in 3D, blocks at depth y = 0.
+
+Axes: DART's x is the image x, z is up, y is depth (away from the camera, which looks along +y).
+A planar angle ``a`` (counter-clockwise as the camera sees it, top towards -x for a > 0) is the
+rotation by ``-a`` about +y, ``R = [[cos a, 0, -sin a], [0, 1, 0], [sin a, 0, cos a]]``; it is
+read back as ``atan2(R[2, 0], R[0, 0])``. A block's box is (width, depth, height) along the
+body's (x, y, z) at angle 0, with the box inertia of its mass.
+
+Numerics, chosen by the benchmark (``benchmarks/bench_stability.py``): DART's own collision
+detector (its box-box routine gives the full contact manifold, so stacks rest without jitter;
+FCL, Bullet and ODE gave the same verdicts but no better), restitution 0, Coulomb friction
+``scene.table.friction`` on every shape (DART combines two shapes' coefficients by taking the
+smaller, so every contact gets exactly that value; measured: a block sliding at 1 m/s on the
+table stops after v^2 / (2 mu g)), and a 2 ms step (1 ms in the reference settings).
+
+Speed: a world is built once per block signature (sizes, masses, friction) and reused: a check
+only writes positions, zeroes velocities, sets which skeletons are immobile (held) and resets the
+clock. Reuse does not change results (tested against a fresh world).
+"""
+
+from __future__ import annotations
+
+import math
+from functools import lru_cache
+
+import dartpy as dart
+import numpy as np
+
+from cogmodel.physics.result import StabilitySettings
+from cogmodel.physics.simulate import planar_angle
+from cogmodel.scene import Pose, Scene
+
+GRAVITY = 9.81
+#: The table: a static box whose top face is z = 0, much larger than anything placed on it.
+_TABLE_SIZE = (4.0, 2.0, 0.2)
+
+_Signature = tuple[str, float, tuple[tuple[tuple[float, float, float], float], ...]]
+_DETECTORS = {
+    "dart": dart.simulation.CollisionDetectorType.DART,
+    "fcl": dart.simulation.CollisionDetectorType.FCL,
+    "bullet": dart.simulation.CollisionDetectorType.BULLET,
+    "ode": dart.simulation.CollisionDetectorType.ODE,
+}
+
+
+def _isometry(pose: Pose) -> dart.math.Isometry3:
+    c, s = math.cos(pose.angle), math.sin(pose.angle)
+    tf = dart.math.Isometry3()
+    tf.set_rotation(np.array([[c, 0.0, -s], [0.0, 1.0, 0.0], [s, 0.0, c]]))
+    tf.set_translation(np.array([pose.x, 0.0, pose.z]))
+    return tf
+
+
+def _box_skeleton(
+    name: str, extents: tuple[float, float, float], mass: float, friction: float, free: bool
+) -> tuple[dart.dynamics.Skeleton, dart.dynamics.Joint]:
+    skeleton = dart.dynamics.Skeleton(name)
+    joint, body = (
+        skeleton.createFreeJointAndBodyNodePair()
+        if free
+        else skeleton.createWeldJointAndBodyNodePair()
+    )
+    shape = dart.dynamics.BoxShape(np.array(extents))
+    node = body.createShapeNode(shape)
+    node.createCollisionAspect()
+    dynamics = node.createDynamicsAspect()
+    dynamics.setFrictionCoeff(friction)
+    dynamics.setRestitutionCoeff(0.0)
+    inertia = dart.dynamics.Inertia()
+    inertia.setMass(mass)
+    inertia.setMoment(shape.computeInertia(mass))
+    body.setInertia(inertia)
+    return skeleton, joint
+
+
+class DartWorld:
+    """A DART world holding a table and one free box per block of a signature."""
+
+    def __init__(self, signature: _Signature) -> None:
+        detector, friction, blocks = signature
+        self.world = dart.simulation.World()
+        self.world.setGravity(np.array([0.0, 0.0, -GRAVITY]))
+        self.world.setCollisionDetector(_DETECTORS[detector])
+        table, table_joint = _box_skeleton("table", _TABLE_SIZE, 1.0, friction, free=False)
+        table_joint.setTransformFromParentBodyNode(_isometry(Pose(0.0, -_TABLE_SIZE[2] / 2, 0.0)))
+        self.world.addSkeleton(table)
+        self.skeletons: list[dart.dynamics.Skeleton] = []
+        self.joints: list[dart.dynamics.Joint] = []
+        for i, ((height, width, depth), mass) in enumerate(blocks):
+            skeleton, joint = _box_skeleton(
+                f"block{i}", (width, depth, height), mass, friction, free=True
+            )
+            self.world.addSkeleton(skeleton)
+            self.skeletons.append(skeleton)
+            self.joints.append(joint)
+        self.names: tuple[str, ...] = ()
+        self.initial_angles: tuple[float, ...] = ()
+        self.free: list[dart.dynamics.Skeleton] = []
+        self.time_step = 0.0
+
+    def load(self, scene: Scene, held: frozenset[str], time_step: float) -> None:
+        """Put the scene's blocks at their poses, at rest; held blocks become immobile."""
+        self.world.reset()
+        self.world.setTimeStep(time_step)
+        self.time_step = time_step
+        self.names = scene.names
+        self.initial_angles = tuple(b.pose.angle for b in scene.blocks)
+        self.free = []
+        for block, skeleton, joint in zip(scene.blocks, self.skeletons, self.joints, strict=True):
+            skeleton.setMobile(True)  # positions of an immobile skeleton are still set below
+            joint.setPositions(dart.dynamics.FreeJoint.convertToPositions(_isometry(block.pose)))
+            skeleton.resetVelocities()
+            skeleton.resetAccelerations()
+            skeleton.clearExternalForces()
+            skeleton.clearConstraintImpulses()
+            if block.name in held:
+                skeleton.setMobile(False)
+            else:
+                self.free.append(skeleton)
+
+    def step(self) -> None:
+        self.world.step()
+
+    def kinetic_energy(self) -> float:
+        return sum(s.computeKineticEnergy() for s in self.free)
+
+    def poses(self) -> tuple[tuple[str, Pose], ...]:
+        out = []
+        for name, angle0, skeleton in zip(
+            self.names, self.initial_angles, self.skeletons, strict=True
+        ):
+            tf = skeleton.getBodyNode(0).getTransform()
+            r, p = tf.rotation(), tf.translation()
+            angle = planar_angle(angle0, math.atan2(r[2, 0], r[0, 0]))
+            out.append((name, Pose(float(p[0]), float(p[2]), angle)))
+        return tuple(out)
+
+
+def signature(scene: Scene, detector: str) -> _Signature:
+    """What a reusable world depends on: detector, friction, each block's size and mass in order."""
+    return detector, scene.table.friction, tuple((b.size, b.mass) for b in scene.blocks)
+
+
+@lru_cache(maxsize=16)
+def _cached_world(sig: _Signature) -> DartWorld:
+    return DartWorld(sig)
+
+
+def dart_simulation(scene: Scene, held: frozenset[str], settings: StabilitySettings) -> DartWorld:
+    """The scene loaded into DART (into a cached world if ``settings.reuse_worlds``).
+
+    Cached worlds are shared state: run parallel checks in separate processes, not threads.
+    """
+    sig = signature(scene, settings.dart_collision)
+    world = _cached_world(sig) if settings.reuse_worlds else DartWorld(sig)
+    world.load(scene, held, settings.dart_time_step)
+    return world

@@ -1,0 +1,83 @@
+"""The stability verdict and the settings it was computed with (plain frozen values)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from cogmodel.scene import Pose, Scene
+
+#: The engines behind :func:`cogmodel.physics.check_stability`.
+ENGINES: tuple[str, ...] = ("dart", "pymunk")
+
+
+@dataclass(frozen=True)
+class StabilitySettings:
+    """Parameters of the check; the defaults are the paper's (see :mod:`cogmodel.physics`).
+
+    ``threshold`` (J), ``duration`` and ``burn_in`` (s) and ``sample_rate`` (Hz) define the
+    statistic. The rest are numerics: engine time steps, and the early stop, which ends a check
+    once the blocks have been nearly still (total kinetic energy below ``rest_energy`` J, and not
+    growing) for ``rest_window`` s. ``dart_collision`` names DART's collision detector ("dart",
+    "fcl", "bullet", "ode"); ``reuse_worlds`` keeps one DART world per block signature between
+    checks. ``settle_cap`` bounds the simulated time when the settled
+    poses of an unstable scene are asked for.
+    """
+
+    threshold: float = 0.1
+    duration: float = 1.0
+    burn_in: float = 0.1
+    sample_rate: float = 1000.0
+    dart_time_step: float = 0.002
+    pymunk_time_step: float = 0.001
+    pymunk_iterations: int = 30
+    dart_collision: str = "dart"
+    reuse_worlds: bool = True
+    early_stop: bool = True
+    rest_energy: float = 1e-7
+    rest_window: float = 0.05
+    settle_cap: float = 5.0
+
+    def __post_init__(self) -> None:
+        if not 0 <= self.burn_in < self.duration:
+            raise ValueError(f"need 0 <= burn_in < duration, got {self.burn_in}, {self.duration}")
+        for name in ("threshold", "sample_rate", "dart_time_step", "pymunk_time_step"):
+            if getattr(self, name) <= 0:
+                raise ValueError(f"StabilitySettings.{name} must be positive")
+        if self.dart_collision not in ("dart", "fcl", "bullet", "ode"):
+            raise ValueError(f"unknown DART collision detector {self.dart_collision!r}")
+        if self.settle_cap < self.duration:
+            raise ValueError("StabilitySettings.settle_cap must be at least the duration")
+
+    @property
+    def samples(self) -> int:
+        """Number of kinetic-energy samples in the statistic: t = burn_in + k / sample_rate."""
+        return round((self.duration - self.burn_in) * self.sample_rate)
+
+    def reference(self) -> StabilitySettings:
+        """The slow settings fast verdicts are checked against: 1 ms / 0.5 ms steps, a fresh
+        world per check, no early stop."""
+        return replace(
+            self,
+            dart_time_step=0.001,
+            pymunk_time_step=0.0005,
+            reuse_worlds=False,
+            early_stop=False,
+        )
+
+
+@dataclass(frozen=True)
+class StabilityResult:
+    """Whether a configuration stands, with the statistic and where the blocks ended up."""
+
+    stable: bool
+    #: Sum of the free blocks' kinetic energy sampled over [burn_in, duration) (J); a partial sum
+    #: if the check stopped early.
+    energy: float
+    #: Planar poses of all blocks (scene order) when the simulation stopped.
+    final_poses: tuple[tuple[str, Pose], ...]
+    engine: str
+    stopped_early: bool
+
+    def final_scene(self, scene: Scene) -> Scene:
+        """The scene with its blocks where the simulation left them."""
+        return scene.with_poses(dict(self.final_poses))
