@@ -72,7 +72,7 @@ class PymunkSimulation:
     def kinetic_energy(self) -> float:
         # Not Body.kinetic_energy: Chipmunk's cpBodyKineticEnergy leaves out the factor 1/2.
         return sum(
-            0.5 * (b.mass * b.velocity.get_length_sqrd() + b.moment * b.angular_velocity**2)
+            0.5 * (b.mass * b.velocity.length_squared + b.moment * b.angular_velocity**2)
             for b in self.free
         )
 

@@ -1,0 +1,204 @@
+"""Stability checks in both engines on hand-made scenes, and on the paper's configurations."""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cogmodel.cli import main
+from cogmodel.physics import ENGINES, StabilitySettings, check_stability
+from cogmodel.scene import DEFAULT_PROBLEMS, Block, Pose, Scene, load_problems
+
+H, W = 0.10, 0.05  # block height and width
+LEAN = 0.6  # rad; past the tipping angle atan(W / H) = 0.46, so a leaning block needs support
+
+engines = pytest.mark.parametrize("engine", ENGINES)
+
+
+def scene(*poses: tuple[float, float, float], id: str = "test") -> Scene:
+    """Blocks A, B, C, ... at (x, z, angle)."""
+    return Scene(id, tuple(Block(n, "red", Pose(*p)) for n, p in zip("ABCD", poses, strict=False)))
+
+
+def leaning_pose(face_x: float, angle: float = LEAN) -> tuple[float, float, float]:
+    """A block standing on the table at ``angle`` whose top corner touches a face at ``face_x``."""
+    corners = Block("L", "red", Pose(0.0, 0.0, angle)).corners()
+    top = corners[np.argmin(corners[:, 0])] if angle > 0 else corners[np.argmax(corners[:, 0])]
+    return float(face_x - top[0]), float(-corners[:, 1].min()), angle
+
+
+def tilted(angle: float) -> tuple[float, float, float]:
+    """A lone block on the table at ``angle``, resting on its lowest corner."""
+    return 0.0, float(-Block("T", "red", Pose(0.0, 0.0, angle)).corners()[:, 1].min()), angle
+
+
+UPRIGHT = scene((0.0, H / 2, 0.0))
+TOWER = scene((0.0, H / 2, 0.0), (0.0, 1.5 * H, 0.0), (0.0, 2.5 * H, 0.0))
+#: B stands on A but sticks out by 3 cm, more than half its width: its centre is past A's edge.
+OVERHANG = scene((0.0, H / 2, 0.0), (0.03, 1.5 * H, 0.0))
+#: A upright, B leaning on A's right face from the right.
+LEANING = scene((0.0, H / 2, 0.0), leaning_pose(W / 2))
+#: A upright, B lying across its top with its centre 1 cm past A's right edge, C on B's left end
+#: as the counterweight (combined centre of B and C 5 mm inside A's edge).
+CANTILEVER = scene((0.0, H / 2, 0.0), (0.035, H + W / 2, math.pi / 2), (0.005, H + W + H / 2, 0.0))
+
+
+def assert_stable(s: Scene, engine: str, **kw) -> None:
+    r = check_stability(s, engine=engine, **kw)
+    assert r.stable and r.energy < 0.01, (engine, r.energy)
+
+
+def assert_unstable(s: Scene, engine: str, **kw) -> None:
+    r = check_stability(s, engine=engine, **kw)
+    assert not r.stable and r.energy > 0.1, (engine, r.energy)
+
+
+@engines
+def test_resting_scenes_are_stable(engine):
+    for s in (UPRIGHT, TOWER, scene((0.0, W / 2, math.pi / 2)), LEANING, CANTILEVER):
+        assert_stable(s, engine)
+
+
+@engines
+def test_unstable_scenes_fall(engine):
+    assert_unstable(OVERHANG, engine)
+    assert_unstable(scene(tilted(LEAN)), engine)
+    assert_unstable(LEANING.without("A"), engine)  # its support taken away
+    assert_unstable(CANTILEVER.without("C"), engine)  # its counterweight taken away
+
+
+@engines
+def test_a_held_block_keeps_others_up(engine):
+    assert_stable(scene(tilted(LEAN), (0.2, H / 2, 0.0)), engine, held=frozenset("A"))
+    assert_unstable(scene(tilted(LEAN), (0.2, H / 2, 0.0)), engine)
+    # Lifted in a hand with B on top: stable while held, both fall when let go.
+    lifted = scene((0.0, 0.15, 0.0), (0.0, 0.25, 0.0))
+    assert_stable(lifted, engine, held=frozenset("A"))
+    assert_unstable(lifted, engine)
+    # Leaning on a held block, then on nothing once it is taken away.
+    assert_stable(LEANING, engine, held=frozenset("A"))
+    assert_unstable(LEANING.without("A"), engine)
+
+
+@engines
+def test_held_blocks_do_not_move(engine):
+    r = check_stability(OVERHANG, engine=engine, held=frozenset("B"))
+    assert r.stable
+    assert dict(r.final_poses)["B"] == pytest.approx(OVERHANG.block("B").pose, abs=1e-9)
+
+
+@engines
+def test_friction_is_the_tables(engine):
+    slippery = replace(LEANING, table=replace(LEANING.table, friction=0.05))
+    assert_unstable(slippery, engine)
+
+
+@engines
+def test_stable_poses_come_back_unchanged(engine):
+    """The planar <-> engine pose mapping round-trips (including the leaning block's angle)."""
+    r = check_stability(LEANING, engine=engine)
+    for name, pose in r.final_poses:
+        start = LEANING.block(name).pose
+        assert (pose.x, pose.z, pose.angle) == pytest.approx(
+            (start.x, start.z, start.angle), abs=2e-3
+        )
+    assert r.final_scene(LEANING).names == LEANING.names
+
+
+@engines
+def test_angle_sign_convention(engine):
+    """A positive angle tips the top towards -x; such a block falls that way and ends at +pi/2."""
+    left = check_stability(scene(tilted(LEAN)), engine=engine, settle=True)
+    pose = dict(left.final_poses)["A"]
+    assert pose.x < -0.02 and pose.angle == pytest.approx(math.pi / 2, abs=0.05)
+    right = check_stability(scene(tilted(-LEAN)), engine=engine, settle=True)
+    pose = dict(right.final_poses)["A"]
+    assert pose.x > 0.02 and pose.angle == pytest.approx(-math.pi / 2, abs=0.05)
+
+
+@engines
+def test_settle_returns_rest_poses(engine):
+    r = check_stability(OVERHANG, engine=engine, settle=True)
+    assert not r.stable
+    b = dict(r.final_poses)["B"]
+    assert b.z == pytest.approx(W / 2, abs=0.003)  # B toppled off and lies on the table
+    assert abs(math.remainder(b.angle, math.pi)) == pytest.approx(math.pi / 2, abs=0.05)
+    # And the settled scene is itself at rest.
+    assert check_stability(r.final_scene(OVERHANG), engine=engine).stable
+
+
+@engines
+def test_early_stop_keeps_the_verdict(engine):
+    full = StabilitySettings(early_stop=False)
+    for s in (TOWER, LEANING, OVERHANG, CANTILEVER.without("C")):
+        fast = check_stability(s, engine=engine)
+        slow = check_stability(s, engine=engine, settings=full)
+        assert fast.stopped_early and not slow.stopped_early
+        assert fast.stable == slow.stable
+        assert fast.energy <= slow.energy + 1e-9
+
+
+def test_engines_agree_on_the_size_of_a_fall():
+    """Same block, same fall: the statistic differs little between 3D DART and 2D pymunk."""
+    full = StabilitySettings(early_stop=False)
+    energies = [check_stability(OVERHANG, engine=e, settings=full).energy for e in ENGINES]
+    assert energies[0] > 0.3 and 0.75 < energies[0] / energies[1] < 1.33, energies
+
+
+def test_reused_dart_worlds_give_the_same_result():
+    fresh = replace(StabilitySettings(), reuse_worlds=False)
+    check_stability(TOWER)  # leave state behind in the cached world of this signature
+    for s in (OVERHANG, LEANING):
+        a, b = check_stability(s), check_stability(s, settings=fresh)
+        assert a.energy == pytest.approx(b.energy, rel=1e-6, abs=1e-12)
+        assert a.final_poses == b.final_poses
+
+
+def test_nothing_free_is_stable_without_simulating():
+    r = check_stability(OVERHANG, held=frozenset("AB"))
+    assert (
+        r.stable
+        and r.energy == 0.0
+        and r.final_poses == tuple((b.name, b.pose) for b in OVERHANG.blocks)
+    )
+
+
+def test_bad_arguments():
+    with pytest.raises(ValueError, match="no blocks"):
+        check_stability(UPRIGHT, held=frozenset({"Z"}))
+    with pytest.raises(ValueError, match="unknown physics engine"):
+        check_stability(UPRIGHT, engine="physx")
+    with pytest.raises(ValueError):
+        StabilitySettings(burn_in=2.0)
+
+
+def test_stability_command_json(tmp_path, capsys):
+    path = tmp_path / "two.toml"
+    path.write_text(
+        "format = 1\n[blocks.R]\ncolour = 'red'\n[blocks.B]\ncolour = 'blue'\n"
+        "[[configurations]]\nid = 1\nposes.R = {x = 0, z = 0.05}\nposes.B = {x = 0, z = 0.15}\n"
+        "[[configurations]]\nid = 2\nposes.R = {x = 0, z = 0.05}\nposes.B = {x = 0.03, z = 0.15}\n"
+    )
+    code = main(["stability", "--problems", str(path), "--json"])
+    out = json.loads(capsys.readouterr().out)
+    assert code == 1  # configuration 2 falls
+    assert [e["id"] for e in out] == [1, 2]
+    assert out[0]["dart"]["stable"] and out[0]["pymunk"]["stable"]
+    assert not out[1]["dart"]["stable"] and out[1]["pymunk"]["energy"] > 0.1
+    assert main(["stability", "--problems", str(path), "--engine", "dart"]) == 1
+    assert "UNSTABLE" in capsys.readouterr().out
+
+
+@pytest.mark.skipif(not DEFAULT_PROBLEMS.exists(), reason="problems/paper.toml not written yet")
+@engines
+def test_all_paper_configurations_are_stable(engine):
+    unstable = {
+        c.id: round(r.energy, 4)
+        for c in load_problems().configurations
+        if not (r := check_stability(c, engine=engine)).stable
+    }
+    assert not unstable, f"{engine}: unstable configurations (id: energy J): {unstable}"
