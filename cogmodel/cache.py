@@ -167,9 +167,12 @@ class Cache:
 
     def get_or_compute(self, kind: str, inputs: Any, compute: Callable[[], T], code: str = "") -> T:
         """The cached value for (kind, inputs, code), computing and storing it when needed."""
+        return self.get_or_compute_key(content_key(kind, inputs, code), compute)
+
+    def get_or_compute_key(self, key: str, compute: Callable[[], T]) -> T:
+        """As :meth:`get_or_compute`, for a caller that already holds the key."""
         if not self.enabled:
             return compute()
-        key = content_key(kind, inputs, code)
         found, value = self.load(key)
         if found:
             self.stats.hits += 1
