@@ -6,45 +6,27 @@ import json
 import math
 from dataclasses import replace
 
-import numpy as np
 import pytest
 
 from cogmodel.cli import main
 from cogmodel.physics import ENGINES, StabilitySettings, check_stability
-from cogmodel.scene import DEFAULT_PROBLEMS, Block, Pose, Scene, load_problems
-
-H, W = 0.10, 0.05  # block height and width
-LEAN = 0.6  # rad; past the tipping angle atan(W / H) = 0.46, so a leaning block needs support
+from cogmodel.physics.probes import (
+    CANTILEVER,
+    LEAN,
+    LEANING,
+    LIFTED,
+    OVERHANG,
+    PROBES,
+    TOWER,
+    UPRIGHT,
+    H,
+    W,
+    scene,
+    tilted_pose,
+)
+from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
 
 engines = pytest.mark.parametrize("engine", ENGINES)
-
-
-def scene(*poses: tuple[float, float, float], id: str = "test") -> Scene:
-    """Blocks A, B, C, ... at (x, z, angle)."""
-    return Scene(id, tuple(Block(n, "red", Pose(*p)) for n, p in zip("ABCD", poses, strict=False)))
-
-
-def leaning_pose(face_x: float, angle: float = LEAN) -> tuple[float, float, float]:
-    """A block standing on the table at ``angle`` whose top corner touches a face at ``face_x``."""
-    corners = Block("L", "red", Pose(0.0, 0.0, angle)).corners()
-    top = corners[np.argmin(corners[:, 0])] if angle > 0 else corners[np.argmax(corners[:, 0])]
-    return float(face_x - top[0]), float(-corners[:, 1].min()), angle
-
-
-def tilted(angle: float) -> tuple[float, float, float]:
-    """A lone block on the table at ``angle``, resting on its lowest corner."""
-    return 0.0, float(-Block("T", "red", Pose(0.0, 0.0, angle)).corners()[:, 1].min()), angle
-
-
-UPRIGHT = scene((0.0, H / 2, 0.0))
-TOWER = scene((0.0, H / 2, 0.0), (0.0, 1.5 * H, 0.0), (0.0, 2.5 * H, 0.0))
-#: B stands on A but sticks out by 3 cm, more than half its width: its centre is past A's edge.
-OVERHANG = scene((0.0, H / 2, 0.0), (0.03, 1.5 * H, 0.0))
-#: A upright, B leaning on A's right face from the right.
-LEANING = scene((0.0, H / 2, 0.0), leaning_pose(W / 2))
-#: A upright, B lying across its top with its centre 1 cm past A's right edge, C on B's left end
-#: as the counterweight (combined centre of B and C 5 mm inside A's edge).
-CANTILEVER = scene((0.0, H / 2, 0.0), (0.035, H + W / 2, math.pi / 2), (0.005, H + W + H / 2, 0.0))
 
 
 def assert_stable(s: Scene, engine: str, **kw) -> None:
@@ -58,27 +40,20 @@ def assert_unstable(s: Scene, engine: str, **kw) -> None:
 
 
 @engines
-def test_resting_scenes_are_stable(engine):
-    for s in (UPRIGHT, TOWER, scene((0.0, W / 2, math.pi / 2)), LEANING, CANTILEVER):
-        assert_stable(s, engine)
-
-
-@engines
-def test_unstable_scenes_fall(engine):
-    assert_unstable(OVERHANG, engine)
-    assert_unstable(scene(tilted(LEAN)), engine)
-    assert_unstable(LEANING.without("A"), engine)  # its support taken away
-    assert_unstable(CANTILEVER.without("C"), engine)  # its counterweight taken away
+@pytest.mark.parametrize("probe", PROBES, ids=lambda p: p.name)
+def test_probes_get_their_verdicts(engine, probe):
+    """Resting, toppling, overhanging, leaning, cantilevered and held scenes."""
+    check = assert_stable if probe.stable else assert_unstable
+    check(probe.scene, engine, held=probe.held)
 
 
 @engines
 def test_a_held_block_keeps_others_up(engine):
-    assert_stable(scene(tilted(LEAN), (0.2, H / 2, 0.0)), engine, held=frozenset("A"))
-    assert_unstable(scene(tilted(LEAN), (0.2, H / 2, 0.0)), engine)
+    assert_stable(scene(tilted_pose(LEAN), (0.2, H / 2, 0.0)), engine, held=frozenset("A"))
+    assert_unstable(scene(tilted_pose(LEAN), (0.2, H / 2, 0.0)), engine)
     # Lifted in a hand with B on top: stable while held, both fall when let go.
-    lifted = scene((0.0, 0.15, 0.0), (0.0, 0.25, 0.0))
-    assert_stable(lifted, engine, held=frozenset("A"))
-    assert_unstable(lifted, engine)
+    assert_stable(LIFTED, engine, held=frozenset("A"))
+    assert_unstable(LIFTED, engine)
     # Leaning on a held block, then on nothing once it is taken away.
     assert_stable(LEANING, engine, held=frozenset("A"))
     assert_unstable(LEANING.without("A"), engine)
@@ -112,10 +87,10 @@ def test_stable_poses_come_back_unchanged(engine):
 @engines
 def test_angle_sign_convention(engine):
     """A positive angle tips the top towards -x; such a block falls that way and ends at +pi/2."""
-    left = check_stability(scene(tilted(LEAN)), engine=engine, settle=True)
+    left = check_stability(scene(tilted_pose(LEAN)), engine=engine, settle=True)
     pose = dict(left.final_poses)["A"]
     assert pose.x < -0.02 and pose.angle == pytest.approx(math.pi / 2, abs=0.05)
-    right = check_stability(scene(tilted(-LEAN)), engine=engine, settle=True)
+    right = check_stability(scene(tilted_pose(-LEAN)), engine=engine, settle=True)
     pose = dict(right.final_poses)["A"]
     assert pose.x > 0.02 and pose.angle == pytest.approx(-math.pi / 2, abs=0.05)
 
