@@ -6,12 +6,14 @@ rotation by ``-a`` about +y, ``R = [[cos a, 0, -sin a], [0, 1, 0], [sin a, 0, co
 read back as ``atan2(R[2, 0], R[0, 0])``. A block's box is (width, depth, height) along the
 body's (x, y, z) at angle 0, with the box inertia of its mass.
 
-Numerics, chosen by the benchmark (``benchmarks/bench_stability.py``): DART's own collision
-detector (its box-box routine gives the full contact manifold, so stacks rest without jitter;
-FCL, Bullet and ODE gave the same verdicts but no better), restitution 0, Coulomb friction
-``scene.table.friction`` on every shape (DART combines two shapes' coefficients by taking the
-smaller, so every contact gets exactly that value; measured: a block sliding at 1 m/s on the
-table stops after v^2 / (2 mu g)), and a 2 ms step (1 ms in the reference settings).
+Numerics, chosen with the benchmark (``benchmarks/bench_stability.py``): DART's own collision
+detector (FCL, Bullet and ODE gave the same verdicts at about the same speed, but with FCL and
+ODE resting stacks start with jolts of 1e-6 to 1e-5 J where DART's reads ~1e-14 J), restitution 0,
+Coulomb
+friction ``scene.table.friction`` on every shape (DART combines two shapes' coefficients by
+taking the smaller, so every contact gets exactly that value; measured: a block sliding at 1 m/s
+stops after v^2 / (2 mu g)). Time step 3 ms (1 ms in the reference settings): verdicts and the
+statistic of falls match the 1 ms reference; at 4-5 ms settled blocks sink ~1 mm into the table.
 
 Speed: a world is built once per block signature (sizes, masses, friction) and reused: a check
 only writes positions, zeroes velocities, sets which skeletons are immobile (held) and resets the

@@ -27,7 +27,7 @@ class StabilitySettings:
     duration: float = 1.0
     burn_in: float = 0.1
     sample_rate: float = 1000.0
-    dart_time_step: float = 0.002
+    dart_time_step: float = 0.003
     pymunk_time_step: float = 0.001
     pymunk_iterations: int = 30
     dart_collision: str = "dart"

@@ -1,0 +1,100 @@
+"""Stability check: milliseconds per check and verdicts, fast vs reference settings, both engines.
+
+    python benchmarks/bench_stability.py [--problems PATH] [--repeat N] [--detectors]
+
+Prints, per engine, the mean time per check over the problem file's configurations with the
+default (fast) settings and with the reference settings (smaller steps, full second, fresh DART
+world per check), how many verdicts agree, and the full-second statistic of the probe scenes
+(resting ones read ~0 J, falling ones well above the 0.1 J threshold). ``--detectors`` also
+compares DART's collision detectors on the configurations.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from dataclasses import replace
+
+from cogmodel.physics import ENGINES, StabilitySettings, check_stability
+from cogmodel.physics.probes import PROBES
+from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
+
+
+def timed_checks(scenes: tuple[Scene, ...], engine: str, settings: StabilitySettings, repeat: int):
+    """(CPU ms per check, wall ms per check, results of the last round).
+
+    CPU time is the figure to compare: on a shared machine wall time also counts other work.
+    """
+    results = [check_stability(s, engine=engine, settings=settings) for s in scenes]  # warm up
+    cpu, wall = time.process_time(), time.perf_counter()
+    for _ in range(repeat):
+        results = [check_stability(s, engine=engine, settings=settings) for s in scenes]
+    n = repeat * len(scenes)
+    return (
+        (time.process_time() - cpu) * 1000 / n,
+        (time.perf_counter() - wall) * 1000 / n,
+        results,
+    )
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--problems", default=str(DEFAULT_PROBLEMS))
+    parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--detectors", action="store_true")
+    args = parser.parse_args()
+
+    scenes = load_problems(args.problems).configurations
+    fast = StabilitySettings()
+    reference = fast.reference()
+    print(f"{len(scenes)} configurations from {args.problems}")
+    print(
+        f"fast: DART step {fast.dart_time_step * 1e3:g} ms, pymunk step "
+        f"{fast.pymunk_time_step * 1e3:g} ms, early stop, reused DART worlds; reference: "
+        f"{reference.dart_time_step * 1e3:g} / {reference.pymunk_time_step * 1e3:g} ms, "
+        "full second, fresh worlds"
+    )
+    for engine in ENGINES:
+        cpu_fast, wall_fast, res_fast = timed_checks(scenes, engine, fast, args.repeat)
+        cpu_ref, wall_ref, res_ref = timed_checks(scenes, engine, reference, 1)
+        agree = sum(a.stable == b.stable for a, b in zip(res_fast, res_ref, strict=True))
+        early = sum(r.stopped_early for r in res_fast)
+        print(
+            f"{engine:>6}: fast {cpu_fast:6.2f} ms/check CPU ({wall_fast:.2f} wall; {early}/"
+            f"{len(scenes)} stopped early), reference {cpu_ref:6.1f} ms/check CPU "
+            f"({wall_ref:.1f} wall), verdicts agree {agree}/{len(scenes)}"
+        )
+        for scene, a, b in zip(scenes, res_fast, res_ref, strict=True):
+            if not (a.stable and b.stable):
+                print(
+                    f"        configuration {scene.id}: fast {'stable' if a.stable else 'UNSTABLE'}"
+                    f" {a.energy:.3g} J, reference {'stable' if b.stable else 'UNSTABLE'}"
+                    f" {b.energy:.3g} J"
+                )
+        worst = max(r.energy for r in res_ref)
+        print(f"        largest reference statistic over the configurations: {worst:.3g} J")
+
+    if args.detectors:
+        print("DART collision detectors (fast settings otherwise):")
+        base = [r.stable for r in timed_checks(scenes, "dart", fast, 1)[2]]
+        for detector in ("dart", "fcl", "bullet", "ode"):
+            cpu, _, res = timed_checks(scenes, "dart", replace(fast, dart_collision=detector), 1)
+            agree = sum(r.stable == b for r, b in zip(res, base, strict=True))
+            print(
+                f"  {detector:>6}: {cpu:5.2f} ms/check CPU, "
+                f"verdicts as 'dart' {agree}/{len(scenes)}"
+            )
+
+    print(f"probe scenes, full-second statistic (threshold {fast.threshold} J):")
+    full = replace(fast, early_stop=False)
+    for probe in PROBES:
+        energies = [
+            check_stability(probe.scene, engine=e, held=probe.held, settings=full).energy
+            for e in ENGINES
+        ]
+        cells = "  ".join(f"{e} {x:9.3g} J" for e, x in zip(ENGINES, energies, strict=True))
+        print(f"  {probe.name:<30} expected {'stable  ' if probe.stable else 'UNSTABLE'}  {cells}")
+
+
+if __name__ == "__main__":
+    main()
