@@ -1,0 +1,88 @@
+"""Stage 6: fit the temperature per variant and experiment, cross-validate, bootstrap, compare.
+
+    from cogmodel.fitting import analyse
+    result = analyse(predictions, load_human_data(), n_samples=10_000, seed=0)
+    result.fits_table()
+
+The pieces are usable alone: :func:`make_spec` + :func:`fit` (one ML fit with a statsmodels
+results object), :func:`cross_validate` (leave one problem out), :func:`draw` + :func:`refit`
+(bootstrap), :func:`compare` (paired test).
+"""
+
+from cogmodel.fitting.analysis import (
+    COMPARISON_COLUMNS,
+    DEFAULT_COMPARISONS,
+    FIT_COLUMNS,
+    Analysis,
+    HumanAgreement,
+    analyse,
+    check_data,
+    comparison_pairs,
+)
+from cogmodel.fitting.bootstrap import (
+    BootstrapFit,
+    Comparison,
+    Resamples,
+    compare,
+    draw,
+    human_r,
+    percentile_ci,
+    refit,
+)
+from cogmodel.fitting.data import Observations, experiments
+from cogmodel.fitting.fit import (
+    BETA_GRID,
+    BETA_MAX,
+    ChoiceModel,
+    CrossValidation,
+    Fit,
+    FitSpec,
+    Predictions,
+    cross_validate,
+    fit,
+    make_spec,
+    pearson_r,
+    refine,
+    rmse,
+)
+from cogmodel.fitting.likelihood import EPS, METHODS, BetaMean, Binomial, Gaussian, likelihood_for
+
+__all__ = [
+    "BETA_GRID",
+    "BETA_MAX",
+    "COMPARISON_COLUMNS",
+    "DEFAULT_COMPARISONS",
+    "EPS",
+    "FIT_COLUMNS",
+    "METHODS",
+    "Analysis",
+    "BetaMean",
+    "Binomial",
+    "BootstrapFit",
+    "ChoiceModel",
+    "Comparison",
+    "CrossValidation",
+    "Fit",
+    "FitSpec",
+    "Gaussian",
+    "HumanAgreement",
+    "Observations",
+    "Predictions",
+    "Resamples",
+    "analyse",
+    "check_data",
+    "compare",
+    "comparison_pairs",
+    "cross_validate",
+    "draw",
+    "experiments",
+    "fit",
+    "human_r",
+    "likelihood_for",
+    "make_spec",
+    "pearson_r",
+    "percentile_ci",
+    "refine",
+    "refit",
+    "rmse",
+]

@@ -1,0 +1,249 @@
+"""The whole model comparison: fits, cross-validation, bootstrap CIs and paired comparisons.
+
+:func:`analyse` takes each variant's predictions and the human data and returns an
+:class:`Analysis`, whose ``*_table`` methods give the tables the reports print (and their CSV
+twins). Everything random comes from one seed.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
+
+import pandas as pd
+from tqdm.auto import tqdm
+
+from cogmodel.errors import DataFileError
+from cogmodel.fitting.bootstrap import (
+    BootstrapFit,
+    Comparison,
+    compare,
+    draw,
+    human_r,
+    percentile_ci,
+    refit,
+)
+from cogmodel.fitting.data import Observations, columns_for, experiments
+from cogmodel.fitting.fit import (
+    CrossValidation,
+    Fit,
+    Predictions,
+    cross_validate,
+    fit,
+    make_spec,
+    pearson_r,
+)
+
+#: Paired comparisons the paper's argument rests on (variant a is expected to do better):
+#: the full efficient model against the other three paper models, DART against pymunk physics,
+#: and the effort cost against the f cost. Pairs whose variants were not run are skipped.
+DEFAULT_COMPARISONS: tuple[tuple[str, str], ...] = (
+    ("full-efficient", "symbolic"),
+    ("full-efficient", "symbolic-efficient"),
+    ("full-efficient", "full"),
+    ("full-efficient", "full-efficient-pymunk"),
+    ("full", "full-pymunk"),
+    ("effort-efficient", "full-efficient"),
+    ("effort", "full"),
+)
+
+FIT_COLUMNS = (
+    "variant",
+    "experiment",
+    "beta",
+    "loglik",
+    "aic",
+    "bic",
+    "r",
+    "r_ci_low",
+    "r_ci_high",
+    "cv_r",
+    "rmse",
+    "cv_rmse",
+    "beta_se",
+    "lapse",
+    "likelihood",
+    "n_problems",
+)
+COMPARISON_COLUMNS = (
+    "experiment",
+    "variant_a",
+    "variant_b",
+    "r_diff",
+    "ci_low",
+    "ci_high",
+    "p_value",
+)
+
+
+@dataclass(frozen=True)
+class HumanAgreement:
+    """Correlation between two experiments' data (the paper's r = .73), with a bootstrap CI."""
+
+    experiment_a: str
+    experiment_b: str
+    n_problems: int
+    r: float
+    ci_low: float
+    ci_high: float
+
+
+@dataclass(frozen=True, eq=False)
+class Analysis:
+    """Results of :func:`analyse`, keyed by (variant, experiment) in run order."""
+
+    experiments: dict[str, Observations]
+    fits: dict[tuple[str, str], Fit]
+    cv: dict[tuple[str, str], CrossValidation]
+    boot: dict[tuple[str, str], BootstrapFit]
+    comparisons: tuple[Comparison, ...]
+    human: tuple[HumanAgreement, ...]
+    n_samples: int
+    seed: int
+    method: str
+    participants_resampled: tuple[str, ...]
+
+    @property
+    def variants(self) -> tuple[str, ...]:
+        return tuple(dict.fromkeys(v for v, _ in self.fits))
+
+    def best(self, experiment: str) -> Fit:
+        """The variant with the lowest AIC on an experiment (ties: the first in run order)."""
+        fits = [f for (_, e), f in self.fits.items() if e == experiment]
+        return min(fits, key=lambda f: f.aic)
+
+    def fits_table(self) -> pd.DataFrame:
+        rows = []
+        for key, f in self.fits.items():
+            lo, hi = self.boot[key].ci()
+            rows.append(
+                {
+                    "variant": f.variant,
+                    "experiment": f.experiment,
+                    "beta": f.beta,
+                    "loglik": f.loglik,
+                    "aic": f.aic,
+                    "bic": f.bic,
+                    "r": f.r,
+                    "r_ci_low": lo,
+                    "r_ci_high": hi,
+                    "cv_r": self.cv[key].r,
+                    "rmse": f.rmse,
+                    "cv_rmse": self.cv[key].rmse,
+                    "beta_se": f.se["beta"],
+                    "lapse": f.lapse,
+                    "likelihood": f.likelihood,
+                    "n_problems": len(f.problems),
+                }
+            )
+        return pd.DataFrame(rows, columns=list(FIT_COLUMNS))
+
+    def comparisons_table(self) -> pd.DataFrame:
+        rows = [c.__dict__ for c in self.comparisons]
+        return pd.DataFrame(rows, columns=list(COMPARISON_COLUMNS))
+
+    def human_table(self) -> pd.DataFrame:
+        return pd.DataFrame([h.__dict__ for h in self.human])
+
+    def predictions_table(self) -> pd.DataFrame:
+        """Per problem and experiment: the data, and each variant's fitted and CV prediction."""
+        rows = []
+        for (variant, exp), f in self.fits.items():
+            obs = self.experiments[exp]
+            cv = self.cv[variant, exp]
+            for j, problem in enumerate(obs.problems):
+                rows.append(
+                    {
+                        "problem": problem,
+                        "experiment": exp,
+                        "observed": obs.value[j],
+                        "n": int(obs.n[j]),
+                        "variant": variant,
+                        "beta": f.beta,
+                        "predicted": f.predicted[j],
+                        "cv_predicted": cv.predicted[j],
+                    }
+                )
+        return pd.DataFrame(rows).sort_values(["experiment", "problem"], kind="stable")
+
+
+def check_data(predictions: Mapping[str, Predictions], data: pd.DataFrame) -> None:
+    """Every observed problem must be predicted by every variant (before any computing)."""
+    wanted = sorted(set(data["problem"]))
+    for name, preds in predictions.items():
+        columns_for(preds.problems, wanted, f"the predictions of variant {name}")
+
+
+def comparison_pairs(
+    variants: Iterable[str], pairs: Sequence[tuple[str, str]] = DEFAULT_COMPARISONS
+) -> list[tuple[str, str]]:
+    """The pairs whose two variants are both present."""
+    have = set(variants)
+    return [(a, b) for a, b in pairs if a in have and b in have]
+
+
+def analyse(
+    predictions: Mapping[str, Predictions],
+    data: pd.DataFrame,
+    *,
+    n_samples: int = 10_000,
+    seed: int = 0,
+    method: str = "ml",
+    fit_lapse: bool | None = None,
+    comparisons: Sequence[tuple[str, str]] = DEFAULT_COMPARISONS,
+    participants: bool = True,
+    progress: bool = False,
+) -> Analysis:
+    """Fit every variant to every experiment, cross-validate, bootstrap and compare.
+
+    ``data`` is a frame from :func:`cogmodel.humandata.load_human_data`; ``fit_lapse`` None fits
+    a lapse only for variants whose rule has one. ``participants`` resamples participants as well
+    as problems when the data has one row per participant.
+    """
+    if not predictions:
+        raise DataFileError("no variants to fit")
+    check_data(predictions, data)
+    exps = experiments(data)
+    keys = [(v, e) for v in predictions for e in exps]
+    specs = {
+        (v, e): make_spec(predictions[v], exps[e], method=method, fit_lapse=fit_lapse)
+        for v, e in keys
+    }
+    samples = draw(exps, n_samples=n_samples, seed=seed, participants=participants)
+    fits: dict[tuple[str, str], Fit] = {}
+    cvs: dict[tuple[str, str], CrossValidation] = {}
+    boots: dict[tuple[str, str], BootstrapFit] = {}
+    for key in tqdm(keys, desc="fit, cross-validate, bootstrap", disable=not progress):
+        fits[key] = fit(specs[key])
+        cvs[key] = cross_validate(specs[key])
+        boots[key] = refit(specs[key], samples)
+    pairs = comparison_pairs(predictions, comparisons)
+    tests = tuple(
+        compare(boots[a, e], boots[b, e], fits[a, e].r, fits[b, e].r)
+        for e in exps
+        for a, b in pairs
+    )
+    names = list(exps)
+    human = []
+    for i, a in enumerate(names):
+        for b in names[i + 1 :]:
+            common = [p for p in exps[a].problems if p in set(exps[b].problems)]
+            if len(common) < 3:
+                continue
+            ia = columns_for(exps[a].problems, common)
+            ib = columns_for(exps[b].problems, common)
+            lo, hi = percentile_ci(human_r(exps[a], exps[b], samples))
+            r = float(pearson_r(exps[a].value[ia], exps[b].value[ib]))
+            human.append(HumanAgreement(a, b, len(common), r, lo, hi))
+    return Analysis(
+        experiments=exps,
+        fits=fits,
+        cv=cvs,
+        boot=boots,
+        comparisons=tests,
+        human=tuple(human),
+        n_samples=n_samples,
+        seed=seed,
+        method=method,
+        participants_resampled=tuple(samples.values),
+    )
