@@ -71,8 +71,11 @@ def main() -> None:
                     f" {a.energy:.3g} J, reference {'stable' if b.stable else 'UNSTABLE'}"
                     f" {b.energy:.3g} J"
                 )
-        worst = max(r.energy for r in res_ref)
-        print(f"        largest reference statistic over the configurations: {worst:.3g} J")
+        resting = [r.energy for r in res_ref if r.stable]
+        if resting:
+            print(
+                f"        max statistic of a stable configuration (reference): {max(resting):.3g} J"
+            )
 
     if args.detectors:
         print("DART collision detectors (fast settings otherwise):")

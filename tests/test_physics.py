@@ -147,6 +147,8 @@ def test_bad_arguments():
         check_stability(UPRIGHT, held=frozenset({"Z"}))
     with pytest.raises(ValueError, match="unknown physics engine"):
         check_stability(UPRIGHT, engine="physx")
+    with pytest.raises(ValueError, match="non-finite pose"):
+        check_stability(scene((math.nan, H / 2, 0.0)))
     with pytest.raises(ValueError):
         StabilitySettings(burn_in=2.0)
 

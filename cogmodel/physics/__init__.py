@@ -22,6 +22,11 @@ on until it is still, for the poses the blocks fall into.
 """
 
 from cogmodel.physics.check import check_stability
-from cogmodel.physics.result import ENGINES, StabilityResult, StabilitySettings
+from cogmodel.physics.result import (
+    ENGINES,
+    SimulationError,
+    StabilityResult,
+    StabilitySettings,
+)
 
-__all__ = ["ENGINES", "StabilityResult", "StabilitySettings", "check_stability"]
+__all__ = ["ENGINES", "SimulationError", "StabilityResult", "StabilitySettings", "check_stability"]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from cogmodel.physics.dart import dart_simulation
 from cogmodel.physics.pymunk2d import PymunkSimulation
 from cogmodel.physics.result import ENGINES, StabilityResult, StabilitySettings
@@ -26,6 +28,9 @@ def check_stability(
     poses are where they came to lie (the model's "recoverable falls").
     """
     settings = settings or DEFAULT_SETTINGS
+    for b in scene.blocks:
+        if not all(math.isfinite(v) for v in (b.pose.x, b.pose.z, b.pose.angle)):
+            raise ValueError(f"scene {scene.id!r}: block {b.name} has a non-finite pose {b.pose}")
     unknown = held - set(scene.names)
     if unknown:
         raise ValueError(f"scene {scene.id!r} has no blocks {sorted(unknown)} to hold")

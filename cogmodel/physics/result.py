@@ -6,6 +6,11 @@ from dataclasses import dataclass, replace
 
 from cogmodel.scene import Pose, Scene
 
+
+class SimulationError(RuntimeError):
+    """An engine produced non-finite motion: a failure to report for that scene, not a verdict."""
+
+
 #: The engines behind :func:`cogmodel.physics.check_stability`.
 ENGINES: tuple[str, ...] = ("dart", "pymunk")
 

@@ -12,7 +12,7 @@ import math
 from collections import deque
 from typing import Protocol
 
-from cogmodel.physics.result import StabilityResult, StabilitySettings
+from cogmodel.physics.result import SimulationError, StabilityResult, StabilitySettings
 from cogmodel.scene import Pose
 
 #: Kinetic energy (J) below which a scene counts as numerically still: 1e-10 J is a 50 g block at
@@ -71,6 +71,8 @@ def run(sim: Simulation, settings: StabilitySettings, engine: str, settle: bool)
     for i in range(1, n_steps + 1):
         sim.step()
         t, ke = i * dt, sim.kinetic_energy()
+        if not math.isfinite(ke):
+            raise SimulationError(f"{engine}: kinetic energy became {ke} at t = {t:.3f} s")
         while k < n_samples:
             ts = s.burn_in + k * sample_dt
             if ts > t + 1e-12:
