@@ -202,6 +202,9 @@ def analyse(
     """
     if not predictions:
         raise DataFileError("no variants to fit")
+    misnamed = [k for k, v in predictions.items() if k != v.variant]
+    if misnamed:
+        raise ValueError(f"predictions keyed by a name other than their variant's: {misnamed}")
     check_data(predictions, data)
     exps = experiments(data)
     keys = [(v, e) for v in predictions for e in exps]
