@@ -9,6 +9,7 @@ from dataclasses import replace
 import pytest
 
 from cogmodel.cli import main
+from cogmodel.commands.stability import check_entry
 from cogmodel.physics import ENGINES, StabilitySettings, check_stability
 from cogmodel.physics.probes import (
     CANTILEVER,
@@ -168,6 +169,12 @@ def test_stability_command_json(tmp_path, capsys):
     assert not out[1]["dart"]["stable"] and out[1]["pymunk"]["energy"] > 0.1
     assert main(["stability", "--problems", str(path), "--engine", "dart"]) == 1
     assert "UNSTABLE" in capsys.readouterr().out
+
+
+def test_a_failed_check_is_reported_in_its_entry():
+    entry = check_entry(scene((math.nan, H / 2, 0.0), id="bad"), ENGINES)
+    assert entry["id"] == "bad"
+    assert all("non-finite pose" in entry[e]["error"] for e in ENGINES)
 
 
 @pytest.mark.skipif(not DEFAULT_PROBLEMS.exists(), reason="problems/paper.toml not written yet")
