@@ -16,7 +16,7 @@ import time
 from dataclasses import replace
 
 from cogmodel.physics import ENGINES, StabilitySettings, check_stability
-from cogmodel.physics.probes import PROBES
+from cogmodel.physics.probes import PROBES, H, W, scene
 from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
 
 
@@ -64,10 +64,11 @@ def main() -> None:
             f"{len(scenes)} stopped early), reference {cpu_ref:6.1f} ms/check CPU "
             f"({wall_ref:.1f} wall), verdicts agree {agree}/{len(scenes)}"
         )
-        for scene, a, b in zip(scenes, res_fast, res_ref, strict=True):
+        for config, a, b in zip(scenes, res_fast, res_ref, strict=True):
             if not (a.stable and b.stable):
                 print(
-                    f"        configuration {scene.id}: fast {'stable' if a.stable else 'UNSTABLE'}"
+                    f"        configuration {config.id}: fast "
+                    f"{'stable' if a.stable else 'UNSTABLE'}"
                     f" {a.energy:.3g} J, reference {'stable' if b.stable else 'UNSTABLE'}"
                     f" {b.energy:.3g} J"
                 )
@@ -77,6 +78,7 @@ def main() -> None:
                 f"        max statistic of a stable configuration (reference): {max(resting):.3g} J"
             )
 
+    full = replace(fast, early_stop=False)
     if args.detectors:
         print("DART collision detectors (fast settings otherwise):")
         base = [r.stable for r in timed_checks(scenes, "dart", fast, 1)[2]]
@@ -88,8 +90,20 @@ def main() -> None:
                 f"verdicts as 'dart' {agree}/{len(scenes)}"
             )
 
+    print(
+        "near the tipping point: B on A, centre d past A's edge (fast verdict / full-second sum):"
+    )
+    for engine in ENGINES:
+        cells = []
+        for d in (-0.001, -0.0002, 0.0, 0.00005, 0.0002, 0.001):
+            s = scene((0.0, H / 2, 0.0), (W / 2 + d, 1.5 * H, 0.0))
+            a = check_stability(s, engine=engine)
+            b = check_stability(s, engine=engine, settings=full)
+            mark = "" if a.stable == b.stable else " DISAGREE"
+            cells.append(f"{d * 1e3:+.2f} mm {'S' if a.stable else 'U'}/{b.energy:.2g} J{mark}")
+        print(f"  {engine:>6}: " + ", ".join(cells))
+
     print(f"probe scenes, full-second statistic (threshold {fast.threshold} J):")
-    full = replace(fast, early_stop=False)
     for probe in PROBES:
         energies = [
             check_stability(probe.scene, engine=e, held=probe.held, settings=full).energy

@@ -8,8 +8,9 @@ solution if the total kinetic energy exceeds an empirically determined threshold
 any instant, so no instantaneous reading could reach 0.1 J. The statistic here is the sum of the
 free blocks' kinetic energy (translational + rotational) sampled every 1 ms (1 kHz, linearly
 interpolated between engine steps, so it does not depend on the engine's step) at
-t = 0.1, 0.101, ..., 0.999 s, in joules. Resting scenes read ~0 (below 1e-6 J); a block toppling
-from a tower reads ~1 J; the threshold 0.1 J sits between them (the benchmark prints both).
+t = 0.1, 0.101, ..., 0.999 s, in joules. Measured (``benchmarks/bench_stability.py``): resting
+scenes read below 1e-6 J, a single block tipping over from the table ~0.7 J, one falling off a
+block or a tower 1.7-8 J; the threshold 0.1 J sits orders of magnitude from both.
 Threshold, duration, burn-in and sampling rate are :class:`StabilitySettings` fields with these
 defaults.
 
