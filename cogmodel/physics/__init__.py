@@ -10,12 +10,14 @@ free blocks' kinetic energy (translational + rotational) sampled every 1 ms (1 k
 interpolated between engine steps, so it does not depend on the engine's step) at
 t = 0.1, 0.101, ..., 0.999 s, in joules. Measured (``benchmarks/bench_stability.py``): resting
 scenes read below 1e-6 J, a single block tipping over from the table ~0.7 J, one falling off a
-block or a tower 1.7-8 J; the threshold 0.1 J sits orders of magnitude from both.
+block or a tower 1.7-8 J: the threshold 0.1 J is 1e5 times a resting scene's reading and at
+least 6 times below a fall's.
 Threshold, duration, burn-in and sampling rate are :class:`StabilitySettings` fields with these
 defaults.
 
 A check stops early once its verdict is certain: the sum has passed the threshold (it only
-grows), or, after the burn-in, the blocks have been still for 50 ms (total kinetic energy below
+grows), or the blocks have been still over a 50 ms window ending at or after the burn-in (the
+earliest stop is t = 0.1 s; still means total kinetic energy below
 1e-7 J, i.e. a 50 g block slower than 2 mm/s, and not growing, which rules out the slow start of
 a topple from near balance), so that even the largest energy seen in that window, held for the
 rest of the second, would stay far under the threshold. ``settle=True`` runs an unstable scene
