@@ -1,0 +1,86 @@
+"""Planar clearance between the hand's probe spheres, held blocks and the blocks on the table.
+
+Everything is in the image plane. A hand is probed by two spheres (palm and wrist); a held block
+by its rectangle. Each query returns a separating half-space ``n . p >= support`` (normal ``n``
+pointing away from the obstacle), which the trajectory program linearises: keeping a point, or
+all four corners of a held block, on the far side of that line keeps them out of the obstacle.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Obstacle:
+    """A rectangle (counter-clockwise corners, shape (4, 2)) or the table (``corners=None``)."""
+
+    name: str
+    corners: np.ndarray | None
+
+    def support(self, normal: np.ndarray) -> float:
+        """max over the obstacle of normal . x (the table is the half-plane z <= 0)."""
+        if self.corners is None:
+            return 0.0 if normal[1] >= 0 else np.inf
+        return float(np.max(self.corners @ normal))
+
+
+TABLE_OBSTACLE = Obstacle("table", None)
+
+
+def point_clearance(p: np.ndarray, radius: float, obstacle: Obstacle) -> tuple[float, np.ndarray]:
+    """Signed clearance of a sphere from an obstacle (< 0: overlap) and the separating normal."""
+    if obstacle.corners is None:
+        return float(p[1] - radius), np.array([0.0, 1.0])
+    gaps, normals = point_clearances(p, radius, obstacle.corners[None])
+    return float(gaps[0]), normals[0]
+
+
+def point_clearances(
+    p: np.ndarray, radius: float, rectangles: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`point_clearance` against many rectangles at once (corners shape (m, 4, 2))."""
+    centre = rectangles.mean(axis=1)
+    u = rectangles[:, 1] - rectangles[:, 0]
+    v = rectangles[:, 3] - rectangles[:, 0]
+    half = np.stack([np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)], axis=1) / 2
+    u = u / (2 * half[:, :1])
+    v = v / (2 * half[:, 1:])
+    d = p - centre
+    local = np.stack([np.sum(d * u, axis=1), np.sum(d * v, axis=1)], axis=1)
+    q = np.abs(local) - half
+    sign = np.where(local >= 0, 1.0, -1.0)
+    out = np.maximum(q, 0.0)
+    outside = np.linalg.norm(out, axis=1)
+    is_out = outside > 0
+    ln = np.where(is_out[:, None], sign * out / np.where(is_out, outside, 1.0)[:, None], 0.0)
+    k = np.argmax(q, axis=1)
+    inside = ~is_out
+    ln[inside, k[inside]] = sign[inside, k[inside]]
+    dist = np.where(is_out, outside, q.max(axis=1))
+    normals = ln[:, :1] * u + ln[:, 1:] * v
+    return dist - radius, normals
+
+
+def polygon_clearance(corners: np.ndarray, obstacle: Obstacle) -> tuple[float, np.ndarray]:
+    """Signed clearance of a held block's rectangle from an obstacle, and the separating normal.
+
+    The separating-axis distance over the rectangles' edge normals: the exact gap when a face
+    separates them, a lower bound otherwise (corner to corner), so a constraint built on it is
+    conservative; negative values are the depth of the least overlap.
+    """
+    if obstacle.corners is None:
+        return float(corners[:, 1].min()), np.array([0.0, 1.0])
+    b = obstacle.corners
+    edges = np.array([corners[1] - corners[0], corners[3] - corners[0], b[1] - b[0], b[3] - b[0]])
+    axes = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
+    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
+    pa, pb = corners @ axes.T, b @ axes.T  # (4 corners, 4 axes)
+    forward = pa.min(axis=0) - pb.max(axis=0)  # A beyond B along +axis
+    backward = pb.min(axis=0) - pa.max(axis=0)  # A beyond B along -axis
+    both = np.concatenate([forward, backward])
+    k = int(np.argmax(both))
+    normal = axes[k % 4] * (1.0 if k < 4 else -1.0)
+    return float(both[k]), normal

@@ -1,0 +1,133 @@
+"""Inverse kinematics: damped least squares on DART's Jacobians, warm-started and cached.
+
+One arm at a time (the arms share no joints); both live in the same skeleton. A goal is a grasp
+centre position and an end-effector rotation. Results are cached by the exact content of goal
+and seed, so the many plans that share a keyframe pay for it once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+
+from cogmodel.geometry.robot import robot
+
+#: Convergence: grasp centre within 0.1 mm and orientation within 1 mrad of the goal.
+POSITION_TOLERANCE = 1e-4
+ROTATION_TOLERANCE = 1e-3
+_MAX_ITERATIONS = 100
+_DAMPING = 0.02
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """The arm's six joint angles (rad), whether they reach the goal, and the residual errors."""
+
+    q: tuple[float, ...]
+    ok: bool
+    position_error: float
+    rotation_error: float
+
+
+def rotation_error(goal: np.ndarray, current: np.ndarray) -> np.ndarray:
+    """Axis-angle vector (world frame) that rotates ``current`` onto ``goal``."""
+    r = goal @ current.T
+    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
+    angle = float(np.arccos(cos))
+    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
+    sin = np.sin(angle)
+    if sin > 1e-6:
+        return axis * (angle / (2.0 * sin))
+    if angle < 1e-3:
+        return axis / 2.0
+    # Near pi: the axis is the dominant column of r + I.
+    m = (r + np.eye(3)) / 2.0
+    k = int(np.argmax(np.diag(m)))
+    v = m[:, k] / np.sqrt(max(m[k, k], 1e-12))
+    return v * angle
+
+
+def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarray) -> IKResult:
+    rob = robot()
+    dofs = rob.arm_dofs(arm)
+    lo, hi = rob.lower[dofs], rob.upper[dofs]
+    q = rob.home()
+    q[dofs] = np.clip(seed, lo, hi)
+    ep = er = np.inf
+    for _ in range(_MAX_ITERATIONS):
+        p, rot = rob.hand_pose(q, arm)
+        e = np.concatenate([rotation_error(rotation, rot), position - p])
+        er, ep = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        if ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE:
+            break
+        ja, jl = rob.jacobian(q, arm)
+        j = np.vstack([ja, jl])
+        # Weight orientation less (0.1 m per rad) so that position converges first.
+        w = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
+        jw, ew = j * w[:, None], e * w
+        dq = jw.T @ np.linalg.solve(jw @ jw.T + _DAMPING**2 * np.eye(6), ew)
+        step = float(np.max(np.abs(dq)))
+        if step > 0.4:
+            dq *= 0.4 / step
+        q[dofs] = np.clip(q[dofs] + dq, lo, hi)
+    return IKResult(
+        tuple(float(v) for v in q[dofs]),
+        ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE,
+        ep,
+        er,
+    )
+
+
+@lru_cache(maxsize=65536)
+def _cached(arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], ...]) -> IKResult:
+    position = np.array(goal[:3])
+    rotation = np.array(goal[3:]).reshape(3, 3)
+    # The two fingers are alike: turning the hand half a revolution about its approach axis
+    # gives the same grasp, so either rotation is a solution.
+    flipped = rotation @ np.diag([-1.0, -1.0, 1.0])
+    rob = robot()
+    best: IKResult | None = None
+    for seed in seeds:
+        q = rob.home()
+        q[rob.arm_dofs(arm)] = seed
+        current = rob.hand_pose(q, arm)[1]
+        goals = sorted((rotation, flipped), key=lambda g: -float(np.trace(g @ current.T)))
+        for g in goals:
+            res = _solve(arm, position, g, np.array(seed))
+            if res.ok:
+                return res
+            if best is None or res.position_error < best.position_error:
+                best = res
+    assert best is not None
+    return best
+
+
+def _seeds(arm: str) -> tuple[tuple[float, ...], ...]:
+    """Fallback seeds: elbow-up postures reaching in front of, across and away from the body."""
+    side = 1.0 if arm == "handL" else -1.0
+    return tuple(
+        (side * yaw, pitch, flex, 0.0, wrist, side * roll)
+        for yaw, pitch, flex, wrist, roll in (
+            (0.25, -0.9, 1.9, 0.6, 1.8),
+            (-0.6, -0.2, 1.2, 0.6, 2.3),
+            (0.6, -0.2, 1.2, 0.6, 1.0),
+            (-0.9, 0.1, 0.6, 0.9, 2.5),
+        )
+    )
+
+
+def solve_ik(
+    arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarray | None = None
+) -> IKResult:
+    """Joint angles of ``arm`` that put its grasp centre at ``position`` with ``rotation``.
+
+    ``seed`` (the arm's current six angles) is tried first, then fixed fallback seeds; the first
+    converged solution wins, else the closest failure is returned with ``ok=False``.
+    """
+    goal = tuple(np.round(np.concatenate([position, rotation.ravel()]), 9).tolist())
+    seeds = _seeds(arm)
+    if seed is not None:
+        seeds = (tuple(np.round(np.asarray(seed, dtype=float), 9).tolist()), *seeds)
+    return _cached(arm, goal, seeds)

@@ -1,0 +1,299 @@
+"""Keyframes: where the hand must be at the end of a move, and how it holds what it carries.
+
+* Grasp(obj): the grasp centre on the block's long axis (at its centre or 3 cm to either side),
+  the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen: the
+  most upright one that splits the rotation the block needs until its release (known from the
+  plan when given), keeps the palm and wrist clear of every block now and at the release, and
+  that inverse kinematics reaches (at the release too, for a Fix).
+* Place(obj, table): the free table place nearest to where the block was picked up (the proxy for
+  least effort: the hand travels least), in the stable orientation nearest to the block's current
+  one, at least ``gap`` away from every other block and within the table's usable stretch.
+* Place(obj, X): centred on X's upper face, turned to X's orientation (modulo quarter turns).
+* Fix(obj, support): the block's pose in the target scene.
+Blocks in ``carried`` ride along at their poses relative to the hand, fixed at the grasp.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import numpy as np
+
+from cogmodel.geometry.collision import Obstacle, point_clearance
+from cogmodel.geometry.frames import compose, hand_goal, local_point, relative, wrap
+from cogmodel.geometry.ik import solve_ik
+from cogmodel.geometry.robot import robot
+from cogmodel.scene import TABLE, Block, Pose, Problem, Scene
+from cogmodel.scene.planar import contact
+from cogmodel.symbolic.plan import Move
+
+#: Largest hand tilt from vertical (rad): beyond it the forearm would sweep the table.
+MAX_TILT = 1.35
+_OFFSETS = (0.0, 0.03, -0.03)
+_TILT_STEPS = (0.0, 0.5, -0.5, 1.0, -1.0)
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """What a hand holds: ``obj`` and the blocks riding on it, as poses in the hand frame."""
+
+    obj: str
+    held: tuple[tuple[str, Pose], ...]
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        return tuple(n for n, _ in self.held)
+
+    def poses(self, hand: Pose) -> dict[str, Pose]:
+        """World poses of the held blocks for a hand pose."""
+        return {n: compose(hand, rel) for n, rel in self.held}
+
+    def hand_for(self, obj_pose: Pose) -> Pose:
+        """The hand pose that puts ``obj`` at ``obj_pose``."""
+        rel = dict(self.held)[self.obj]
+        inv = relative(rel, Pose(0.0, 0.0, 0.0))
+        return compose(obj_pose, inv)
+
+
+@dataclass(frozen=True)
+class Keyframe:
+    """The end of one hand's move: hand pose, arm joints, and the blocks it leaves or takes."""
+
+    hand: Pose
+    q: tuple[float, ...]
+    grasp: Grasp | None  # what the hand holds after the move (None after a release)
+    placed: tuple[tuple[str, Pose], ...] = ()  # blocks released, at their final poses
+
+
+class KeyframeError(Exception):
+    """A move has no reachable, collision-free keyframe; the message is the recorded reason."""
+
+
+def probes(hand: Pose) -> tuple[tuple[np.ndarray, float], ...]:
+    """Palm and wrist spheres (centre in x-z, radius) of a hand pose."""
+    spec = robot().spec
+    f, h = spec.finger[0], spec.hand[0]
+    return (
+        (local_point(hand, 0.0, f), spec.palm_radius),
+        (local_point(hand, 0.0, f + h), spec.wrist_radius),
+    )
+
+
+def hand_blocker(hand: Pose, blocks: Iterable[Block], clearance: float) -> str | None:
+    """The first block (or ``table``) that the hand's palm or wrist comes closer to than allowed."""
+    obstacles = [Obstacle(b.name, b.corners()) for b in blocks]
+    for centre, radius in probes(hand):
+        if centre[1] - radius < clearance:
+            return TABLE
+        for ob in obstacles:
+            if point_clearance(centre, radius, ob)[0] < clearance:
+                return ob.name
+    return None
+
+
+def _ik(arm: str, hand: Pose, seed: np.ndarray) -> tuple[float, ...] | None:
+    res = solve_ik(arm, *hand_goal(hand), seed=seed)
+    return res.q if res.ok else None
+
+
+def stable_angles(angle: float) -> tuple[float, ...]:
+    """Upright and lying angles, each as the representative nearest to ``angle``."""
+    out = []
+    for base in (0.0, math.pi / 2):
+        k = round((angle - base) / math.pi)
+        out.append(base + k * math.pi)
+    return tuple(sorted(out, key=lambda a: abs(a - angle)))
+
+
+def up_axis(block: Block) -> tuple[np.ndarray, float]:
+    """The block's local axis pointing most upward (world x-z unit vector) and its half extent."""
+    r = block.pose.rotation()
+    axes = [(r[:, 0], block.width / 2), (r[:, 1], block.height / 2)]
+    axes += [(-a, e) for a, e in axes]
+    return max(axes, key=lambda ae: ae[0][1])
+
+
+def _extent(block: Block, angle: float, direction: np.ndarray) -> float:
+    """Half extent of the block turned to ``angle`` along a world direction."""
+    r = Pose(0.0, 0.0, angle).rotation()
+    local = np.abs(r.T @ direction)
+    return float(local[0] * block.width / 2 + local[1] * block.height / 2)
+
+
+def on_top_pose(obj: Block, support: Block) -> Pose:
+    """``obj`` centred on ``support``'s upper face, turned to the support's orientation."""
+    up, half = up_axis(support)
+    base = support.pose.angle
+    k = round((obj.pose.angle - base) / (math.pi / 2))
+    angle = base + k * math.pi / 2
+    centre = np.array([support.pose.x, support.pose.z]) + up * (half + _extent(obj, angle, up))
+    return Pose(float(centre[0]), float(centre[1]), angle)
+
+
+def _overlap(blocks: dict[str, Pose], scene: Scene, ignore: set[str], gap: float) -> str | None:
+    """The first block of the scene (not in ``ignore``) that a placed block comes within ``gap``."""
+    for name, pose in blocks.items():
+        corners = scene.block(name).moved(pose).corners() if name in scene.names else None
+        if corners is None:
+            continue
+        for other in scene.blocks:
+            if other.name in ignore:
+                continue
+            if contact(corners, other.corners()).gap < gap:
+                return other.name
+    return None
+
+
+def grasp_keyframe(
+    arm: str,
+    move: Move,
+    scene: Scene,
+    problem: Problem,
+    seed: np.ndarray,
+    clearance: float,
+    separation: float,
+    avoid: tuple[np.ndarray, ...] = (),
+) -> Keyframe:
+    """The keyframe of Grasp(obj) in ``scene``.
+
+    The grasp anticipates the block's final placement (its pose in the target scene): the tilt
+    splits the rotation still to come, and the Fix must be reachable and collision-free. If no
+    grasp allows that, the most upright grasp that works now is taken (a Place may come first).
+    ``avoid``: palm positions (x-z) of the other hand, kept ``separation`` away.
+    """
+    try:
+        return _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, True)
+    except KeyframeError:
+        return _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, False)
+
+
+def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, anticipate):
+    obj = scene.block(move.obj)
+    held_names = (move.obj, *move.carried)
+    deltas = [0.0]
+    if anticipate:
+        d = wrap(problem.target.block(move.obj).pose.angle - obj.pose.angle)
+        deltas = [d]
+        if not move.carried:  # a lone box looks the same turned half a revolution
+            deltas.append(wrap(d + math.pi))
+        deltas = [x for x in deltas if abs(x) <= 2 * MAX_TILT]
+    candidates = []
+    for delta in deltas:
+        for s in _OFFSETS:
+            for step in _TILT_STEPS:
+                phi = -delta / 2 + step
+                phi_after = phi + delta
+                if abs(phi) > MAX_TILT or abs(phi_after) > MAX_TILT:
+                    continue
+                cost = max(abs(phi), abs(phi_after)) + 2 * abs(s)
+                candidates.append((cost, s, phi, delta))
+    candidates.sort()
+    reason = f"no grasp of {move.obj} within the hand's tilt range"
+    for _, s, phi, delta in candidates:
+        cx, cz = local_point(obj.pose, 0.0, s)
+        hand = Pose(float(cx), float(cz), phi)
+        blocker = hand_blocker(hand, scene.blocks, clearance)
+        if blocker is not None:
+            reason = f"the hand cannot grasp {move.obj}: its palm or wrist hits {blocker}"
+            continue
+        if any(np.linalg.norm(probes(hand)[0][0] - p) < separation for p in avoid):
+            reason = f"the hand cannot grasp {move.obj}: the other hand is in the way"
+            continue
+        grasp = Grasp(
+            move.obj,
+            tuple((n, relative(hand, scene.block(n).pose)) for n in held_names),
+        )
+        after = None
+        if anticipate:
+            target = problem.target.block(move.obj).pose
+            after = grasp.hand_for(Pose(target.x, target.z, obj.pose.angle + delta))
+            placed = grasp.poses(after)
+            target_others = [b for b in problem.target.blocks if b.name not in placed]
+            target_held = [scene.block(n).moved(p) for n, p in placed.items()]
+            blocker = hand_blocker(after, target_others + target_held, clearance)
+            if blocker is not None:
+                reason = f"the hand cannot fix {move.obj} there: its palm or wrist hits {blocker}"
+                continue
+        q = _ik(arm, hand, seed)
+        if q is None:
+            reason = f"inverse kinematics finds no {arm} pose to grasp {move.obj}"
+            continue
+        if after is not None and _ik(arm, after, np.array(q)) is None:
+            reason = f"inverse kinematics finds no {arm} pose to fix {move.obj}"
+            continue
+        return Keyframe(hand, q, grasp)
+    raise KeyframeError(reason)
+
+
+def release_keyframe(
+    arm: str,
+    move: Move,
+    grasp: Grasp,
+    scene: Scene,
+    problem: Problem,
+    seed: np.ndarray,
+    clearance: float,
+    gap: float,
+) -> Keyframe:
+    """The keyframe of Place/Fix: where the held blocks go and the hand pose that puts them there.
+
+    ``scene`` holds the held blocks at the hand's current pose; ``gap`` is the free space kept
+    around a block placed on the table.
+    """
+    obj = scene.block(move.obj)
+    held = set(grasp.names)
+    others = [b for b in scene.blocks if b.name not in held]
+    tol = scene.tolerances
+    if move.kind == "fix":
+        target = problem.target.block(move.obj).pose
+        # Of the two equivalent turns of a lone box, the one nearer the current angle.
+        angle = target.angle
+        if len(grasp.held) == 1:
+            angle += math.pi * round((obj.pose.angle - angle) / math.pi)
+        goals = [Pose(target.x, target.z, angle)]
+        what = f"fix {move.obj}"
+    elif move.support == TABLE:
+        angle = stable_angles(obj.pose.angle)[0]
+        table = scene.table
+        x_min = table.x_min + _extent(obj, angle, np.array([1.0, 0.0]))
+        x_max = table.x_max - _extent(obj, angle, np.array([1.0, 0.0]))
+        z = _extent(obj, angle, np.array([0.0, 1.0]))
+        xs = np.arange(x_min, x_max + 1e-9, 0.005)
+        xs = xs[np.argsort(np.abs(xs - obj.pose.x), kind="stable")]
+        goals = [Pose(float(x), z, angle) for x in xs]
+        what = f"place {move.obj} on the table"
+    else:
+        if move.support not in scene.names:
+            raise KeyframeError(f"cannot place {move.obj} on unknown {move.support!r}")
+        goals = [on_top_pose(obj, scene.block(move.support))]
+        what = f"place {move.obj} on {move.support}"
+    reason = f"no free place to {what}"
+    for goal in goals:
+        hand = grasp.hand_for(goal)
+        if abs(wrap(hand.angle)) > MAX_TILT:
+            reason = f"the hand would have to tilt past {MAX_TILT} rad to {what}"
+            continue
+        placed = grasp.poses(hand)
+        if move.kind == "place" and move.support == TABLE:
+            # A parking place keeps clear of the blocks and of every other block's target place.
+            blocker = _overlap(placed, scene, held, gap) or _overlap(
+                placed, problem.target, held, gap
+            )
+        else:
+            blocker = _overlap(placed, scene, held, -tol.penetration - 1e-3)
+        if blocker is not None:
+            reason = f"cannot {what}: it would overlap {blocker}"
+            continue
+        moved = [scene.block(n).moved(p) for n, p in placed.items()]
+        blocker = hand_blocker(hand, others + moved, clearance)
+        if blocker is not None:
+            reason = f"cannot {what}: the palm or wrist hits {blocker}"
+            continue
+        q = _ik(arm, hand, seed)
+        if q is None:
+            reason = f"inverse kinematics finds no {arm} pose to {what}"
+            continue
+        return Keyframe(hand, q, None, tuple(placed.items()))
+    raise KeyframeError(reason)

@@ -1,0 +1,327 @@
+"""From plan to motion: keyframes and trajectories timestamp by timestamp, and their effort.
+
+The incremental API is what the model layer needs to interleave physics: :func:`advance` runs one
+timestamp from a :class:`MotionState` (robot joints, the scene, what each hand holds) and
+returns the next state, or the reason the timestamp cannot be executed; :func:`with_scene`
+replaces the block poses (after a fall); :func:`execute` folds :func:`advance` over a plan.
+
+Infeasibility (no keyframe, an infeasible or unconverged trajectory program, a move the state
+does not allow) is always a result with a recorded reason, never an exception and never a
+silent success.
+
+Units: lengths m, angles rad, time s (``settings.trajectory.duration`` per timestamp), effort
+J s (kinetic energy integrated over time), work J (see :mod:`cogmodel.geometry.effort`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from cogmodel.geometry.effort import trajectory_effort
+from cogmodel.geometry.keyframes import (
+    Grasp,
+    Keyframe,
+    KeyframeError,
+    grasp_keyframe,
+    probes,
+    release_keyframe,
+)
+from cogmodel.geometry.robot import ARMS, FINGER_OPEN, robot
+from cogmodel.geometry.trajectory import (
+    ArmMotion,
+    Segment,
+    SegmentSpec,
+    TrajectorySettings,
+    solve_segment,
+)
+from cogmodel.scene import Pose, Problem, Scene, relations
+from cogmodel.symbolic.plan import Move, Plan
+
+
+@dataclass(frozen=True)
+class GeometrySettings:
+    """Settings of the geometric solver (lengths in m)."""
+
+    trajectory: TrajectorySettings = field(default_factory=TrajectorySettings)
+    #: Free space kept around a block placed on the table.
+    place_gap: float = 0.01
+    #: Lift off / set down height of a held block, and retreat / approach distance of a hand.
+    lift: float = 0.03
+    approach: float = 0.04
+
+
+@dataclass(frozen=True)
+class MotionState:
+    """Robot joints (16), the scene (held blocks at the hand), and what each hand holds.
+
+    ``at_block`` lists the hands that have just released a block and will retreat from it.
+    """
+
+    q: tuple[float, ...]
+    scene: Scene
+    grasps: tuple[tuple[str, Grasp], ...] = ()
+    at_block: tuple[str, ...] = ()
+
+    def grasp(self, hand: str) -> Grasp | None:
+        return dict(self.grasps).get(hand)
+
+    @property
+    def held(self) -> frozenset[str]:
+        return frozenset(n for _, g in self.grasps for n in g.names)
+
+    def hand(self, arm: str) -> Pose:
+        """The planar pose of a hand."""
+        from cogmodel.geometry.frames import planar_hand
+
+        return planar_hand(*robot().hand_pose(np.array(self.q), arm))
+
+
+@dataclass(frozen=True, eq=False)
+class StepOutcome:
+    """One timestamp: the next state and its segment, or the reason it cannot be executed."""
+
+    feasible: bool
+    reason: str
+    state: MotionState
+    segment: Segment | None = None
+    effort: float = 0.0
+    work: float = 0.0
+
+
+def initial_state(problem: Problem) -> MotionState:
+    """The robot at home, hands empty and open, the blocks of the initial scene."""
+    return MotionState(tuple(float(v) for v in robot().home()), problem.initial)
+
+
+def with_scene(state: MotionState, scene: Scene) -> MotionState:
+    """The state with the blocks at their poses in ``scene`` (e.g. settled after a fall).
+
+    Held blocks stay where the hands hold them (physics keeps them fixed to the hand).
+    """
+    poses = {b.name: b.pose for b in scene.blocks if b.name not in state.held}
+    return replace(state, scene=state.scene.with_poses(poses))
+
+
+def _check(state: MotionState, moves: tuple[Move, ...]) -> str | None:
+    hands = [m.hand for m in moves]
+    if len(set(hands)) != len(hands):
+        return "one hand has two moves at the same time"
+    for m in moves:
+        if m.hand not in ARMS:
+            return f"unknown hand {m.hand!r}"
+        if m.obj not in state.scene.names:
+            return f"{m} names an unknown block"
+        g = state.grasp(m.hand)
+        if m.kind == "grasp":
+            if g is not None:
+                return f"{m}: {m.hand} already holds {g.obj}"
+            if m.obj in state.held:
+                return f"{m}: {m.obj} is held by the other hand"
+        elif g is None or g.obj != m.obj:
+            return f"{m}: {m.hand} does not hold {m.obj}"
+    return None
+
+
+def _offset(hand: Pose, distance: float) -> tuple[float, float]:
+    """x-z offset ``distance`` back along the hand's approach axis (towards the palm)."""
+    return (-distance * math.sin(hand.angle), distance * math.cos(hand.angle))
+
+
+def advance(
+    state: MotionState,
+    moves: tuple[Move, ...],
+    problem: Problem,
+    settings: GeometrySettings | None = None,
+) -> StepOutcome:
+    """Keyframes and the trajectory of one timestamp's moves (different hands, simultaneous)."""
+    settings = settings or GeometrySettings()
+    bad = _check(state, moves)
+    if bad is not None:
+        return StepOutcome(False, bad, state)
+    rob = robot()
+    q = np.array(state.q)
+    scene = state.scene
+    keyframes: dict[str, Keyframe] = {}
+    palms: dict[str, np.ndarray] = {a: probes(state.hand(a))[0][0] for a in ARMS}
+    try:
+        for m in sorted(moves, key=lambda m: m.hand):
+            seed = q[rob.arm_dofs(m.hand)]
+            clearance = settings.trajectory.clearance
+            if m.kind == "grasp":
+                avoid = tuple(p for a, p in palms.items() if a != m.hand)
+                kf = grasp_keyframe(
+                    m.hand,
+                    m,
+                    scene,
+                    problem,
+                    seed,
+                    clearance,
+                    settings.trajectory.separation,
+                    avoid,
+                )
+            else:
+                grasp = state.grasp(m.hand)
+                assert grasp is not None
+                kf = release_keyframe(
+                    m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap
+                )
+                scene = scene.with_poses(dict(kf.placed))
+            keyframes[m.hand] = kf
+            palms[m.hand] = probes(kf.hand)[0][0]
+    except KeyframeError as exc:
+        return StepOutcome(False, str(exc), state)
+
+    arms = []
+    exempt: set[str] = set()
+    rel = relations(state.scene)
+    for m in sorted(moves, key=lambda m: m.hand):
+        kf = keyframes[m.hand]
+        start_hand = state.hand(m.hand)
+        grasp = state.grasp(m.hand)
+        if grasp is not None:
+            held = tuple((state.scene.block(n), r) for n, r in grasp.held)
+            depart: tuple[float, float] | None = (0.0, settings.lift)
+            for n in grasp.names:
+                exempt |= set(rel.supported_by(n)) - set(grasp.names)
+        else:
+            held = ()
+            depart = _offset(start_hand, settings.approach) if m.hand in state.at_block else None
+        if m.kind == "grasp":
+            arrive = _offset(kf.hand, settings.approach)
+            fingers = (FINGER_OPEN, state.scene.block(m.obj).depth / 2)
+        else:
+            arrive = (0.0, settings.lift)
+            fingers = (state.scene.block(m.obj).depth / 2, FINGER_OPEN)
+        arms.append(
+            ArmMotion(
+                m.hand,
+                tuple(float(v) for v in q[rob.arm_dofs(m.hand)]),
+                kf.q,
+                kf.hand,
+                held,
+                depart,
+                arrive,
+                fingers,
+            )
+        )
+    moving_held = {n for am in arms for b, _ in am.held for n in [b.name]}
+    spec = SegmentSpec(
+        tuple(arms),
+        state.q,
+        tuple(b for b in state.scene.blocks if b.name not in moving_held),
+        tuple(sorted(exempt)),
+        settings.trajectory,
+    )
+    seg = solve_segment(spec)
+    if not seg.ok:
+        return StepOutcome(False, seg.reason, state, seg)
+    effort, work = _segment_effort(spec, seg)
+
+    grasps = dict(state.grasps)
+    at_block = [a for a in state.at_block if a not in keyframes]
+    final_poses = {}
+    for m in moves:
+        kf = keyframes[m.hand]
+        if m.kind == "grasp":
+            assert kf.grasp is not None
+            grasps[m.hand] = kf.grasp
+        else:
+            grasps.pop(m.hand)
+            final_poses.update(dict(kf.placed))
+            at_block.append(m.hand)
+    new_scene = state.scene.with_poses(final_poses)
+    new_state = MotionState(
+        tuple(float(v) for v in seg.q[-1]),
+        new_scene,
+        tuple(sorted(grasps.items())),
+        tuple(sorted(at_block)),
+    )
+    return StepOutcome(True, "", new_state, seg, effort, work)
+
+
+def _segment_effort(spec: SegmentSpec, seg: Segment) -> tuple[float, float]:
+    held = {b.name: (b, seg.blocks[b.name]) for am in spec.arms for b, _ in am.held}
+    return trajectory_effort(seg.q, spec.settings.dt, held)
+
+
+@dataclass(frozen=True, eq=False)
+class Motion:
+    """A plan's motion. Arrays run over trajectory time steps (all segments concatenated).
+
+    ``configurations[i]`` / ``held[i]``: the scene and the held blocks at the end of timestamp
+    i + 1 (up to the last executed one). ``failed_at``: the timestamp that could not be executed.
+    ``hands[arm]``: planar hand poses (x, z, phi) per step; ``blocks[name]``: block poses.
+    """
+
+    plan: Plan
+    feasible: bool
+    reason: str
+    effort: float
+    work: float
+    steps: int
+    configurations: tuple[Scene, ...]
+    held: tuple[frozenset[str], ...]
+    trajectory: np.ndarray
+    hands: dict[str, np.ndarray]
+    blocks: dict[str, np.ndarray]
+    failed_at: int | None = None
+    solve_seconds: float = 0.0
+
+
+def execute(plan: Plan, problem: Problem, settings: GeometrySettings | None = None) -> Motion:
+    """Run :func:`advance` over every timestamp of the plan (stops at the first infeasible one)."""
+    state = initial_state(problem)
+    names = problem.initial.names
+    qs = [np.array(state.q)[None]]
+    hands = {a: [np.array([[*_pose(state.hand(a))]])] for a in ARMS}
+    blocks = {n: [np.array([[*_pose(state.scene.block(n).pose)]])] for n in names}
+    configurations, held = [], []
+    effort = work = seconds = 0.0
+    reason, failed = "", None
+    for t in range(1, plan.makespan + 1):
+        out = advance(state, plan.at(t), problem, settings)
+        if out.segment is not None:
+            seconds += out.segment.solve_seconds
+        if not out.feasible:
+            reason, failed = f"t={t}: {out.reason}", t
+            break
+        seg = out.segment
+        assert seg is not None
+        qs.append(seg.q[1:])
+        for a in ARMS:
+            hands[a].append(seg.hands[a][1:])
+        steps = len(seg.q) - 1
+        for n in names:
+            if n in seg.blocks:
+                blocks[n].append(seg.blocks[n][1:])
+            else:
+                pose = _pose(out.state.scene.block(n).pose)
+                blocks[n].append(np.tile(pose, (steps, 1)))
+        effort += out.effort
+        work += out.work
+        state = out.state
+        configurations.append(state.scene)
+        held.append(state.held)
+    traj = np.concatenate(qs)
+    return Motion(
+        plan,
+        failed is None,
+        reason,
+        effort,
+        work,
+        len(traj) - 1,
+        tuple(configurations),
+        tuple(held),
+        traj,
+        {a: np.concatenate(v) for a, v in hands.items()},
+        {n: np.concatenate(v) for n, v in blocks.items()},
+        failed,
+        seconds,
+    )
+
+
+def _pose(p: Pose) -> tuple[float, float, float]:
+    return (p.x, p.z, p.angle)

@@ -1,0 +1,552 @@
+"""Trajectories between keyframes: convex programs (cvxpy + Clarabel) in sequence (SCP).
+
+For one timestamp, the moving arms' joint positions over ``T`` steps are the variables. Each
+iteration solves a quadratic program around the previous trajectory:
+
+* minimise the squared joint accelerations (the start and end repeated, KOMO's prefix, so the
+  motion starts and ends at rest), plus a penalty keeping each hand's closing axis along world y
+  (the grasp stays a front/back pinch, and the planar collision model stays valid);
+* joint position and velocity limits; the start fixed; a trust region around the last iterate;
+* forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
+  (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
+  the grasp direction) ``k`` steps from either end;
+* linearised half-spaces keeping the palm and wrist spheres, and every corner of each held block,
+  out of the blocks on the table and above the table; blocks a held block touches at the start
+  (or end) are exempt for the first (last) ``k`` steps, when it lifts off (sets down);
+* the two palms at least ``separation`` apart, linearised along the line between them.
+
+It stops when the true (not linearised) end-effector and waypoint errors are below
+``tolerance`` (1 mm) and no constraint is violated by more than it; else, after
+``max_iterations``, the segment is infeasible with the reason. Programs are built once per
+structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and re-solved;
+whole segments are cached by their (hashable) inputs.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cache, lru_cache
+
+import cvxpy as cp
+import numpy as np
+
+from cogmodel.geometry.collision import (
+    TABLE_OBSTACLE,
+    Obstacle,
+    point_clearances,
+    polygon_clearance,
+)
+from cogmodel.geometry.frames import compose, hand_goal, planar_hand
+from cogmodel.geometry.ik import rotation_error, solve_ik
+from cogmodel.geometry.robot import robot
+from cogmodel.scene import Block, Pose
+
+_ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
+_NEAREST = 2  # obstacles constrained per probe and step
+_PLANAR_WEIGHT = 10.0
+
+
+@dataclass(frozen=True)
+class TrajectorySettings:
+    """Discretisation and tolerances of a segment. Times in s, lengths in m, angles in rad."""
+
+    steps: int = 20
+    duration: float = 1.0
+    waypoint_steps: int = 4
+    clearance: float = 0.005
+    separation: float = 0.08
+    tolerance: float = 1e-3
+    out_of_plane: float = 0.1
+    max_iterations: int = 12
+    trust_region: float = 0.3
+
+    @property
+    def dt(self) -> float:
+        return self.duration / self.steps
+
+
+@dataclass(frozen=True)
+class ArmMotion:
+    """One arm's part of a segment: joints from ``start`` to ``goal`` (keyframe IK solutions).
+
+    ``held``: blocks rigidly carried, with their poses in the hand frame. ``depart`` and
+    ``arrive``: x-z offsets of the hand at the waypoints from its start and goal (None: none).
+    ``fingers``: finger openings (m) at start and goal.
+    """
+
+    arm: str
+    start: tuple[float, ...]
+    goal: tuple[float, ...]
+    goal_hand: Pose
+    held: tuple[tuple[Block, Pose], ...] = ()
+    depart: tuple[float, float] | None = None
+    arrive: tuple[float, float] | None = None
+    fingers: tuple[float, float] = (0.04, 0.04)
+
+
+@dataclass(frozen=True)
+class SegmentSpec:
+    """Everything a segment depends on (so that it can be cached by content)."""
+
+    arms: tuple[ArmMotion, ...]
+    q_start: tuple[float, ...]  # all 16 joints at the start (idle arms stay there)
+    obstacles: tuple[Block, ...]  # blocks that stay put during the segment
+    exempt: tuple[str, ...] = ()  # blocks disturbed by the move (resting on a held block)
+    settings: TrajectorySettings = field(default_factory=TrajectorySettings)
+
+
+@dataclass(frozen=True, eq=False)
+class Segment:
+    """The solved segment: joints (T+1, 16), planar hand poses per arm (T+1, 3) and block poses."""
+
+    ok: bool
+    reason: str
+    q: np.ndarray
+    hands: dict[str, np.ndarray]
+    blocks: dict[str, np.ndarray]
+    iterations: int
+    solve_seconds: float
+
+
+class _Program:
+    """The parametrised QP for a structure; re-solved with new Parameter values each iteration."""
+
+    def __init__(self, n_arms: int, rows: int, depart: tuple[bool, ...], arrive, settings):
+        T, k, n = settings.steps, settings.waypoint_steps, 6 * n_arms
+        self.Q = cp.Variable((T + 1, n))
+        self.q0 = cp.Parameter(n)
+        self.qbar = cp.Parameter((T + 1, n))
+        self.lo = cp.Parameter(n)
+        self.hi = cp.Parameter(n)
+        self.end_A = [cp.Parameter((6, 6)) for _ in range(n_arms)]
+        self.end_c = [cp.Parameter(6) for _ in range(n_arms)]
+        self.dep_A = [cp.Parameter((3, 6)) if d else None for d in depart]
+        self.dep_c = [cp.Parameter(3) if d else None for d in depart]
+        self.arr_A = [cp.Parameter((3, 6)) if a else None for a in arrive]
+        self.arr_c = [cp.Parameter(3) if a else None for a in arrive]
+        self.G = [cp.Parameter((rows, n)) for _ in range(T - 1)]
+        self.h = [cp.Parameter(rows) for _ in range(T - 1)]
+        self.P = [cp.Parameter((2 * n_arms, n)) for _ in range(T - 1)]
+        self.p = [cp.Parameter(2 * n_arms) for _ in range(T - 1)]
+        Q = self.Q
+        acc = Q[2:] - 2 * Q[1:-1] + Q[:-2]
+        planar = sum(cp.sum_squares(self.P[t] @ Q[t + 1] - self.p[t]) for t in range(T - 1))
+        objective = (
+            cp.sum_squares(acc)
+            + cp.sum_squares(Q[1] - Q[0])
+            + cp.sum_squares(Q[T] - Q[T - 1])
+            + _PLANAR_WEIGHT * settings.dt**2 * planar
+        )
+        vmax = robot().velocity[robot().arm_dofs("handL")]
+        vstep = np.tile(vmax, n_arms) * settings.dt
+        cons = [
+            Q[0] == self.q0,
+            self.lo <= Q,
+            self.hi >= Q,
+            cp.abs(Q[1:] - Q[:-1]) <= np.ones((T, 1)) @ vstep.reshape(1, n),
+            cp.abs(Q - self.qbar) <= settings.trust_region,
+        ]
+        for a in range(n_arms):
+            sl = slice(6 * a, 6 * a + 6)
+            cons.append(self.end_A[a] @ Q[T, sl] == self.end_c[a])
+            if depart[a]:
+                cons.append(self.dep_A[a] @ Q[k, sl] == self.dep_c[a])
+            if arrive[a]:
+                cons.append(self.arr_A[a] @ Q[T - k, sl] == self.arr_c[a])
+        for t in range(T - 1):
+            cons.append(self.G[t] @ Q[t + 1] >= self.h[t])
+        self.problem = cp.Problem(cp.Minimize(objective), cons)
+
+    def solve(self) -> str:
+        try:
+            self.problem.solve(solver=cp.CLARABEL)
+        except cp.error.SolverError as exc:
+            return f"solver error: {exc}"
+        return self.problem.status
+
+
+@cache
+def _program(n_arms: int, rows: int, depart, arrive, settings: TrajectorySettings) -> _Program:
+    return _Program(n_arms, rows, depart, arrive, settings)
+
+
+def _rows_per_arm(n_held: int) -> int:
+    # palm and wrist: _NEAREST obstacle rows + 1 table row each; each held block: 4 corners
+    # against _NEAREST obstacles and the table.
+    return 2 * (_NEAREST + 1) + 4 * n_held * (_NEAREST + 1)
+
+
+def _skew(r: np.ndarray) -> np.ndarray:
+    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
+
+
+@dataclass
+class _ArmState:
+    """Kinematics of one arm at one step of the current iterate."""
+
+    p: np.ndarray  # grasp centre, 3D
+    rot: np.ndarray
+    ja: np.ndarray  # 3 x 6
+    jl: np.ndarray  # 3 x 6
+    hand: Pose
+
+    def point(self, r_world: np.ndarray) -> np.ndarray:
+        """Linear Jacobian (3 x 6) of a point rigidly attached to the hand at offset r_world."""
+        return self.jl - _skew(r_world) @ self.ja
+
+
+def _kinematics(q: np.ndarray, arm: str) -> _ArmState:
+    rob = robot()
+    p, rot = rob.hand_pose(q, arm)
+    ja, jl = rob.jacobian(q, arm)
+    return _ArmState(p, rot, ja, jl, planar_hand(p, rot))
+
+
+def _probe_offsets() -> tuple[tuple[float, float], ...]:
+    """Palm and wrist: (distance behind the grasp centre along the approach axis, radius)."""
+    s = robot().spec
+    return ((s.finger[0], s.palm_radius), (s.finger[0] + s.hand[0], s.wrist_radius))
+
+
+def _held_corners(am: ArmMotion, hand: Pose) -> list[np.ndarray]:
+    return [block.moved(compose(hand, rel)).corners() for block, rel in am.held]
+
+
+def _contact_windows(spec: SegmentSpec, obstacles: list[Obstacle]):
+    """For each arm and held block, the obstacles it touches at the start and at the end."""
+    out = []
+    for am in spec.arms:
+        rob = robot()
+        q = np.array(spec.q_start)
+        start_hand = planar_hand(*rob.hand_pose(q, am.arm))
+        per_block = []
+        for c0, c1 in zip(
+            _held_corners(am, start_hand), _held_corners(am, am.goal_hand), strict=True
+        ):
+            tol = 2e-3
+            touching0 = {ob.name for ob in obstacles if polygon_clearance(c0, ob)[0] < tol}
+            touching1 = {ob.name for ob in obstacles if polygon_clearance(c1, ob)[0] < tol}
+            per_block.append((touching0, touching1))
+        out.append(per_block)
+    return out
+
+
+def _assemble(spec, Qbar, obstacles, windows, rows):
+    """Collision and planarity rows of every step, linearised at the iterate Qbar (T+1, 16)."""
+    rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    n_arms = len(spec.arms)
+    n = 6 * n_arms
+    probes = _probe_offsets()
+    moving = {am.arm for am in spec.arms}
+    idle = [a for a in ("handL", "handR") if a not in moving]
+    idle_palms = []
+    for a in idle:
+        p, rot = rob.hand_pose(Qbar[0], a)
+        idle_palms.append(p - rot[:, 2] * probes[0][0])
+    Gs, hs, Ps, ps = [], [], [], []
+    for t in range(1, T):
+        G = np.zeros((rows, n))
+        h = np.full(rows, -1.0)
+        P = np.zeros((2 * n_arms, n))
+        pv = np.zeros(2 * n_arms)
+        r = 0
+        palms = []
+        for a, am in enumerate(spec.arms):
+            sl = slice(6 * a, 6 * a + 6)
+            qa = Qbar[t][rob.arm_dofs(am.arm)]
+            ks = _kinematics(Qbar[t], am.arm)
+            approach = ks.rot[:, 2]
+            for i, (back, radius) in enumerate(probes):
+                centre = ks.p - approach * back
+                jp = ks.point(centre - ks.p)
+                if i == 0:
+                    palms.append((centre, jp, sl, qa))
+                c2 = centre[[0, 2]]
+                j2 = jp[[0, 2]]
+                if len(rects):
+                    gaps, normals = point_clearances(c2, radius, rects)
+                    for i_ob in np.argsort(gaps, kind="stable")[:_NEAREST]:
+                        if gaps[i_ob] < _ACTIVATION:
+                            nj = normals[i_ob] @ j2
+                            G[r, sl] = nj
+                            h[r] = st.clearance - gaps[i_ob] + nj @ qa
+                        r += 1
+                r += max(0, _NEAREST - len(rects))
+                G[r, sl] = j2[1]
+                h[r] = radius + st.clearance - c2[1] + j2[1] @ qa
+                r += 1
+            for (touch0, touch1), corners in zip(
+                windows[a], _held_corners(am, ks.hand), strict=True
+            ):
+                jc = [ks.point(np.array([c[0], ks.p[1], c[1]]) - ks.p)[[0, 2]] for c in corners]
+                skip = (touch0 if t <= k else set()) | (touch1 if t >= T - k else set())
+                cand = [
+                    (polygon_clearance(corners, ob), ob) for ob in obstacles if ob.name not in skip
+                ]
+                cand.sort(key=lambda gn: gn[0][0])
+                for (gap, normal), ob in cand[:_NEAREST]:
+                    if gap < _ACTIVATION:
+                        support = ob.support(normal)
+                        for c, j in zip(corners, jc, strict=True):
+                            G[r, sl] = normal @ j
+                            h[r] = support - normal @ c + normal @ j @ qa
+                            r += 1
+                    else:
+                        r += 4
+                r += 4 * (_NEAREST - len(cand[:_NEAREST]))
+                for c, j in zip(corners, jc, strict=True):
+                    if "table" not in skip:
+                        G[r, sl] = j[1]
+                        h[r] = -c[1] + j[1] @ qa
+                    r += 1
+            # Planarity: the closing axis y_h stays on world y; linearised via omega x y_h.
+            y_h = ks.rot[:, 1]
+            jw = -_skew(y_h) @ ks.ja  # d(y_h) = omega x y_h = -[y_h]x omega
+            P[2 * a : 2 * a + 2, sl] = jw[[0, 2]]
+            pv[2 * a : 2 * a + 2] = jw[[0, 2]] @ qa - np.array([y_h[0], y_h[2]])
+        # Palm separation: between the two moving palms, or from the idle one.
+        if len(palms) == 2:
+            (c0, j0, s0, q0), (c1, j1, s1, q1) = palms
+            d = c0 - c1
+            dist = float(np.linalg.norm(d))
+            if dist < st.separation + _ACTIVATION:
+                nrm = d / max(dist, 1e-9)
+                G[r, s0] = nrm @ j0
+                G[r, s1] = -nrm @ j1
+                h[r] = st.separation - dist + nrm @ j0 @ q0 - nrm @ j1 @ q1
+        else:
+            c0, j0, s0, q0 = palms[0]
+            for other in idle_palms:
+                d = c0 - other
+                dist = float(np.linalg.norm(d))
+                if dist < st.separation + _ACTIVATION:
+                    nrm = d / max(dist, 1e-9)
+                    G[r, s0] = nrm @ j0
+                    h[r] = st.separation - dist + nrm @ j0 @ q0
+        r += 1
+        assert r == rows, (r, rows)
+        Gs.append(G)
+        hs.append(h)
+        Ps.append(P)
+        ps.append(pv)
+    return Gs, hs, Ps, ps
+
+
+def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
+    """Largest true constraint violation (m) along a trajectory and what it is."""
+    rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    probes = _probe_offsets()
+    worst, what = 0.0, ""
+    moving = [am.arm for am in spec.arms]
+    for t in range(1, T):
+        palms = {}
+        for a, am in enumerate(spec.arms):
+            ks = _kinematics(Q[t], am.arm)
+            approach = ks.rot[:, 2]
+            for i, (back, radius) in enumerate(probes):
+                centre = ks.p - approach * back
+                if i == 0:
+                    palms[am.arm] = centre
+                label = f"{am.arm} {'palm' if i == 0 else 'wrist'}"
+                if radius - centre[2] > worst:
+                    worst, what = radius - centre[2], f"{label} hits the table"
+                if len(rects):
+                    gaps = point_clearances(centre[[0, 2]], radius, rects)[0]
+                    j = int(np.argmin(gaps))
+                    if -gaps[j] > worst:
+                        worst, what = -float(gaps[j]), f"{label} hits {obstacles[j].name}"
+            for (touch0, touch1), corners, (block, _) in zip(
+                windows[a], _held_corners(am, ks.hand), am.held, strict=True
+            ):
+                skip = (touch0 if t <= k else set()) | (touch1 if t >= T - k else set())
+                for ob in [*obstacles, TABLE_OBSTACLE]:
+                    if ob.name in skip:
+                        continue
+                    gap = polygon_clearance(corners, ob)[0]
+                    if -gap > worst:
+                        worst, what = -gap, f"held block {block.name} hits {ob.name}"
+            tilt = float(np.linalg.norm(np.cross(ks.rot[:, 1], [0.0, 1.0, 0.0])))
+            if tilt > st.out_of_plane and tilt > worst:
+                worst, what = tilt, f"{am.arm} turns out of the image plane"
+        others = [a for a in ("handL", "handR") if a not in moving]
+        for a in others:
+            p, rot = rob.hand_pose(Q[t], a)
+            palms[a] = p - rot[:, 2] * probes[0][0]
+        if len(palms) == 2:
+            dist = float(np.linalg.norm(palms["handL"] - palms["handR"]))
+            if st.separation - dist > worst + 0.01:
+                worst, what = st.separation - dist, "the hands come too close"
+    return worst, what
+
+
+def _end_errors(spec, Q) -> tuple[float, list]:
+    """True goal and waypoint errors of the moving arms, and their linearisations' targets."""
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    worst = 0.0
+    terms = []
+    for am in spec.arms:
+        p_goal = hand_goal(am.goal_hand)[0]
+        # The keyframe's own rotation: IK may have turned the symmetric hand half a revolution.
+        q_goal = np.array(spec.q_start)
+        q_goal[rob.arm_dofs(am.arm)] = am.goal
+        r_goal = rob.hand_pose(q_goal, am.arm)[1]
+        ks = _kinematics(Q[T], am.arm)
+        e_end = np.concatenate([rotation_error(r_goal, ks.rot), p_goal - ks.p])
+        worst = max(worst, float(np.linalg.norm(e_end[3:])), 0.1 * float(np.linalg.norm(e_end[:3])))
+        dep = arr = None
+        if am.depart is not None:
+            p0 = rob.hand_pose(Q[0], am.arm)[0]
+            target = p0 + np.array([am.depart[0], 0.0, am.depart[1]])
+            kd = _kinematics(Q[k], am.arm)
+            dep = (kd, target - kd.p)
+            worst = max(worst, float(np.linalg.norm(target - kd.p)))
+        if am.arrive is not None:
+            target = p_goal + np.array([am.arrive[0], 0.0, am.arrive[1]])
+            kr = _kinematics(Q[T - k], am.arm)
+            arr = (kr, target - kr.p)
+            worst = max(worst, float(np.linalg.norm(target - kr.p)))
+        terms.append((ks, e_end, dep, arr))
+    return worst, terms
+
+
+def _initial(spec: SegmentSpec, obstacles) -> np.ndarray:
+    """Piecewise-linear joint path through IK solutions of the waypoints and a point above."""
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    Q = np.tile(np.array(spec.q_start), (T + 1, 1))
+    tops = [float(ob.corners[:, 1].max()) for ob in obstacles if ob.corners is not None]
+    for am in spec.arms:
+        dofs = rob.arm_dofs(am.arm)
+        start = np.array(am.start)
+        goal = np.array(am.goal)
+        start_hand = planar_hand(*rob.hand_pose(Q[0], am.arm))
+        knots = {0: start, T: goal}
+        dep = start_hand
+        if am.depart is not None:
+            dep = Pose(start_hand.x + am.depart[0], start_hand.z + am.depart[1], start_hand.angle)
+            res = solve_ik(am.arm, *hand_goal(dep), seed=start)
+            if res.ok:
+                knots[k] = np.array(res.q)
+        arr = am.goal_hand
+        if am.arrive is not None:
+            arr = Pose(arr.x + am.arrive[0], arr.z + am.arrive[1], arr.angle)
+            res = solve_ik(am.arm, *hand_goal(arr), seed=goal)
+            if res.ok:
+                knots[T - k] = np.array(res.q)
+        below = max(
+            (-float(c[:, 1].min() - dep.z) for c in _held_corners(am, dep)),
+            default=0.0,
+        )
+        z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
+        via = Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)
+        res = solve_ik(am.arm, *hand_goal(via), seed=knots.get(k, start))
+        if res.ok:
+            knots[T // 2] = np.array(res.q)
+        ts = sorted(knots)
+        for j in range(6):
+            Q[:, dofs[j]] = np.interp(np.arange(T + 1), ts, [knots[t][j] for t in ts])
+        fd = rob.finger_dofs[am.arm]
+        for j in fd:
+            Q[:, j] = np.linspace(am.fingers[0], am.fingers[1], T + 1)
+    return Q
+
+
+@lru_cache(maxsize=8192)
+def solve_segment(spec: SegmentSpec) -> Segment:
+    """Solve one segment (cached by content: plans sharing a prefix share its segments)."""
+    t0 = time.perf_counter()
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    held_names = {b.name for am in spec.arms for b, _ in am.held}
+    obstacles = [
+        Obstacle(b.name, b.corners())
+        for b in spec.obstacles
+        if b.name not in held_names and b.name not in spec.exempt
+    ]
+    windows = _contact_windows(spec, [*obstacles, TABLE_OBSTACLE])
+    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 1
+    prog = _program(
+        len(spec.arms),
+        rows,
+        tuple(am.depart is not None for am in spec.arms),
+        tuple(am.arrive is not None for am in spec.arms),
+        st,
+    )
+    dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
+    Qfull = _initial(spec, obstacles)
+    prog.q0.value = Qfull[0, dofs]
+    prog.lo.value = rob.lower[dofs]
+    prog.hi.value = rob.upper[dofs]
+    reason = "not converged"
+    for it in range(1, st.max_iterations + 1):
+        err, terms = _end_errors(spec, Qfull)
+        for a, (ks, e_end, dep, arr) in enumerate(terms):
+            qa_T = Qfull[T][rob.arm_dofs(spec.arms[a].arm)]
+            A = np.vstack([ks.ja, ks.jl])
+            prog.end_A[a].value = A
+            prog.end_c[a].value = A @ qa_T + e_end
+            if dep is not None:
+                kd, e = dep
+                prog.dep_A[a].value = kd.jl
+                prog.dep_c[a].value = kd.jl @ Qfull[k][rob.arm_dofs(spec.arms[a].arm)] + e
+            if arr is not None:
+                kr, e = arr
+                prog.arr_A[a].value = kr.jl
+                prog.arr_c[a].value = kr.jl @ Qfull[T - k][rob.arm_dofs(spec.arms[a].arm)] + e
+        Gs, hs, Ps, ps = _assemble(spec, Qfull, obstacles, windows, rows)
+        for t in range(T - 1):
+            prog.G[t].value = Gs[t]
+            prog.h[t].value = hs[t]
+            prog.P[t].value = Ps[t]
+            prog.p[t].value = ps[t]
+        prog.qbar.value = Qfull[:, dofs]
+        status = prog.solve()
+        if status not in ("optimal", "optimal_inaccurate"):
+            reason = f"trajectory program {status} at iteration {it}"
+            break
+        Qfull = Qfull.copy()
+        Qfull[:, dofs] = prog.Q.value
+        err, _ = _end_errors(spec, Qfull)
+        viol, what = _violations(spec, Qfull, obstacles, windows)
+        if err < st.tolerance and viol < st.tolerance:
+            return _segment(spec, Qfull, True, "", it, time.perf_counter() - t0)
+        reason = f"not converged after {it} iterations: " + (
+            f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
+        )
+    return _segment(spec, Qfull, False, reason, st.max_iterations, time.perf_counter() - t0)
+
+
+def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
+    rob = robot()
+    hands = {}
+    for arm in ("handL", "handR"):
+        poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
+        hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
+    blocks = {}
+    for am in spec.arms:
+        for block, rel in am.held:
+            poses = [compose(Pose(*hp), rel) for hp in hands[am.arm]]
+            blocks[block.name] = np.array([(p.x, p.z, p.angle) for p in poses])
+    Q.setflags(write=False)
+    return Segment(ok, reason, Q, hands, blocks, iterations, seconds)
+
+
+def hand_clearance_path(seg: Segment, arm: str) -> np.ndarray:
+    """Palm centres (x, z) of an arm along a segment (for checks and drawings)."""
+    f = robot().spec.finger[0]
+    h = seg.hands[arm]
+    return np.stack([h[:, 0] - f * np.sin(h[:, 2]), h[:, 1] + f * np.cos(h[:, 2])], axis=1)
+
+
+__all__ = ["ArmMotion", "Segment", "SegmentSpec", "TrajectorySettings", "solve_segment"]
