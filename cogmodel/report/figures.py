@@ -1,0 +1,109 @@
+"""Report figures: per-problem bars (like the paper's Fig. 2) and a variants x experiments scatter.
+
+matplotlib's object API (no pyplot state, nothing shown). Figures are returned, not saved:
+:func:`cogmodel.report.report.save_figure` writes them with fixed metadata, so the same run gives
+the same bytes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+from statsmodels.stats.proportion import proportion_confint
+
+from cogmodel.fitting import Analysis, Observations
+
+#: One colour per experiment, in run order (the paper's red for the lab, blue for online).
+EXPERIMENT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b")
+MODEL_COLOUR = "#7f7f7f"
+
+
+def _colour(i: int) -> str:
+    return EXPERIMENT_COLOURS[i % len(EXPERIMENT_COLOURS)]
+
+
+def data_interval(obs: Observations) -> np.ndarray | None:
+    """95% error bars per problem (below, above): the Wilson interval of a binomial share, a
+    normal interval of a mean rating when the participants' ratings are known, else None."""
+    if obs.kind == "binomial":
+        lo, hi = proportion_confint(obs.value * obs.n, obs.n, alpha=0.05, method="wilson")
+        return np.vstack([obs.value - lo, hi - obs.value])
+    if obs.responses is not None:
+        half = 1.96 * np.nanstd(obs.responses, axis=0, ddof=1) / np.sqrt(obs.n)
+        return np.vstack([np.minimum(half, obs.value), np.minimum(half, 1.0 - obs.value)])
+    return None
+
+
+def problem_bars(analysis: Analysis) -> Figure:
+    """Per experiment: the data per problem beside the prediction of the best variant (by AIC)."""
+    names = list(analysis.experiments)
+    fig = Figure(figsize=(14, 3.2 * len(names)))
+    axes = fig.subplots(len(names), 1, squeeze=False)
+    for i, (ax, name) in enumerate(zip(axes[:, 0], names, strict=True)):
+        obs = analysis.experiments[name]
+        best = analysis.best(name)
+        x = np.arange(obs.n_problems)
+        err = data_interval(obs)
+        ax.bar(
+            x - 0.2,
+            obs.value,
+            0.4,
+            color=_colour(i),
+            edgecolor="black",
+            linewidth=0.6,
+            label=f"{name} (data, n = {int(obs.n.max())})",
+            yerr=err,
+            error_kw={"ecolor": "#444444", "elinewidth": 1.0},
+        )
+        ax.bar(
+            x + 0.2,
+            best.predicted,
+            0.4,
+            color=MODEL_COLOUR,
+            edgecolor="black",
+            linewidth=0.6,
+            label=f"{best.variant} (beta = {best.beta:.2f})",
+        )
+        ax.set_xticks(x, [str(p) for p in obs.problems])
+        ax.set_xlim(-0.7, obs.n_problems - 0.3)
+        ax.set_ylim(0, 1.05)
+        ax.set_ylabel("P(one hand)")
+        ax.set_title(f"{name}: data and the best variant by AIC (r = {best.r:.2f})", loc="left")
+        ax.legend(loc="upper right", frameon=False, fontsize=8)
+        ax.spines[["top", "right"]].set_visible(False)
+    axes[-1, 0].set_xlabel("problem")
+    fig.tight_layout()
+    return fig
+
+
+def scatter_grid(analysis: Analysis) -> Figure:
+    """Rows: experiments; columns: variants; each panel data against fitted prediction, with r."""
+    exps, variants = list(analysis.experiments), list(analysis.variants)
+    fig = Figure(figsize=(2.4 * len(variants), 2.5 * len(exps)))
+    axes = fig.subplots(len(exps), len(variants), squeeze=False, sharex=True, sharey=True)
+    for i, e in enumerate(exps):
+        for j, v in enumerate(variants):
+            ax = axes[i, j]
+            f = analysis.fits[v, e]
+            lo, hi = analysis.boot[v, e].ci()
+            ax.plot([0, 1], [0, 1], color="#cccccc", linewidth=0.8, zorder=0)
+            ax.scatter(f.predicted, f.observed, s=12, color=_colour(i), edgecolor="black", lw=0.3)
+            ax.text(
+                0.04,
+                0.96,
+                f"r = {f.r:.2f}\n[{lo:.2f}, {hi:.2f}]",
+                transform=ax.transAxes,
+                va="top",
+                fontsize=8,
+            )
+            ax.set_xlim(-0.02, 1.02)
+            ax.set_ylim(-0.02, 1.02)
+            if i == 0:
+                ax.set_title(v, fontsize=9)
+            if j == 0:
+                ax.set_ylabel(f"{e}: data", fontsize=9)
+            if i == len(exps) - 1:
+                ax.set_xlabel("model", fontsize=9)
+            ax.tick_params(labelsize=7)
+    fig.tight_layout()
+    return fig
