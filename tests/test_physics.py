@@ -83,6 +83,10 @@ def test_stable_poses_come_back_unchanged(engine):
             (start.x, start.z, start.angle), abs=2e-3
         )
     assert r.final_scene(LEANING).names == LEANING.names
+    # Angles come back next to the input's, not folded into (-pi, pi].
+    for angle in (-math.pi / 2, 3 * math.pi / 2):
+        r = check_stability(scene((0.0, W / 2, angle)), engine=engine)
+        assert dict(r.final_poses)["A"].angle == pytest.approx(angle, abs=1e-3)
 
 
 @engines
