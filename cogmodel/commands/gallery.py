@@ -1,0 +1,54 @@
+"""Draw every problem (initial | target side views) into a markdown gallery."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+from pathlib import Path
+
+from matplotlib.figure import Figure
+
+from cogmodel.report import draw_scene, write_figure
+from cogmodel.scene import DEFAULT_PROBLEMS, ProblemSet, load_problems
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--problems", default=str(DEFAULT_PROBLEMS), metavar="PATH", help="problem file"
+    )
+    parser.add_argument(
+        "--out", default="reports", metavar="DIR", help="output directory (default: reports/)"
+    )
+
+
+def write_gallery(ps: ProblemSet, out: Path) -> Path:
+    """Write OUT/problems/problem_NN.png for each problem and OUT/problems.md listing them."""
+    lines = [
+        "# Problems",
+        "",
+        f"Side views of `{ps.source}` (x along the table, z up, metres; green squares are the",
+        "spots). Compare with the photos in the paper's problem images.",
+        "",
+    ]
+    for p in ps.problems:
+        fig = Figure(figsize=(6.0, 3.2))
+        axes = fig.subplots(1, 2)
+        draw_scene(axes[0], p.initial, title=f"initial: configuration {p.initial.id}")
+        draw_scene(axes[1], p.target, title=f"target: configuration {p.target.id}")
+        fig.suptitle(f"Problem {p.id}", fontsize=11)
+        name = f"problem_{p.id:02d}.png"
+        write_figure(fig, out / "problems" / name)
+        lines += [f"## Problem {p.id}", "", f"![Problem {p.id}](problems/{name})", ""]
+    md = out / "problems.md"
+    fd, tmp = tempfile.mkstemp(dir=out, prefix=".problems.", suffix=".md")
+    with os.fdopen(fd, "w") as fh:
+        fh.write("\n".join(lines))
+    os.replace(tmp, md)
+    return md
+
+
+def run(args: argparse.Namespace) -> int:
+    md = write_gallery(load_problems(args.problems), Path(args.out))
+    print(f"wrote {md}")
+    return 0
