@@ -1,0 +1,192 @@
+"""Reproduce the model comparison: predictions, fits, cross-validation, bootstrap and the report.
+
+The main job. From a problem file and a data file (default: the paper's) it predicts every
+variant (cached), fits the temperature per variant and experiment, cross-validates, bootstraps
+the correlations and paired comparisons, and writes report.md with CSV twins and figures.
+The problem and data files are checked against each other before anything is computed.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shlex
+import time
+from pathlib import Path
+
+from cogmodel.fitting import DEFAULT_COMPARISONS, METHODS, Analysis, analyse
+from cogmodel.humandata import DEFAULT_DATA, load_human_data
+from cogmodel.model.predict import (
+    PREDICTION_COLUMNS,
+    SOLUTION_COLUMNS,
+    ModelRun,
+    prediction_rows,
+    run_model,
+    solution_rows,
+    write_csv,
+)
+from cogmodel.model.variants import PRESETS, preset
+from cogmodel.report.report import write_report
+from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+
+_REPO = Path(__file__).resolve().parents[2]
+PREDICTIONS_CSV = "predictions.csv"
+SOLUTIONS_CSV = "solutions.csv"
+
+
+def _positive(text: str) -> int:
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+def shown(path: str | Path) -> str:
+    """A path as the report shows it: relative to the repository when inside it (portable)."""
+    p = Path(path).resolve()
+    return str(p.relative_to(_REPO)) if p.is_relative_to(_REPO) else str(path)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--problems",
+        default=str(DEFAULT_PROBLEMS),
+        metavar="FILE",
+        help="problem file (default: problems/paper.toml)",
+    )
+    parser.add_argument(
+        "--data",
+        default=str(DEFAULT_DATA),
+        metavar="FILE",
+        help="data file (default: data/human.csv)",
+    )
+    parser.add_argument(
+        "--out", default=str(_REPO / "reports"), metavar="DIR", help="report folder"
+    )
+    parser.add_argument("--seed", type=int, default=0, metavar="N", help="bootstrap seed")
+    parser.add_argument(
+        "--samples", type=_positive, default=10_000, metavar="N", help="bootstrap samples"
+    )
+    parser.add_argument(
+        "--variants",
+        nargs="+",
+        choices=list(PRESETS),
+        metavar="NAME",
+        help=f"variants to fit (default: all of {', '.join(PRESETS)})",
+    )
+    parser.add_argument(
+        "--method",
+        choices=METHODS,
+        default="ml",
+        help="ml: binomial / beta likelihood by data kind; lsq: least squares",
+    )
+    parser.add_argument(
+        "--fit-lapse", action="store_true", help="fit a lapse rate for every variant"
+    )
+    parser.add_argument(
+        "--no-participants",
+        action="store_true",
+        help="resample problems only, even if the data has one row per participant",
+    )
+    parser.add_argument("--jobs", type=_positive, default=1, metavar="N", help="joblib processes")
+    parser.add_argument("--cache-dir", metavar="DIR", help="prediction cache folder")
+    parser.add_argument("--no-cache", action="store_true", help="compute predictions afresh")
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bars (e.g. in CI logs)"
+    )
+
+
+def command_line(args: argparse.Namespace) -> str:
+    """The run's settings as a command (for the report; no paths it was not given)."""
+    parts = ["cogmodel", "reproduce", "--problems", shown(args.problems)]
+    parts += ["--data", shown(args.data)]
+    parts += ["--seed", str(args.seed), "--samples", str(args.samples)]
+    if args.variants:
+        parts += ["--variants", *args.variants]
+    if args.method != "ml":
+        parts += ["--method", args.method]
+    if args.fit_lapse:
+        parts.append("--fit-lapse")
+    if args.no_participants:
+        parts.append("--no-participants")
+    return shlex.join(parts)
+
+
+def run_notes(run: ModelRun, analysis: Analysis) -> list[str]:
+    """What the run found that a reader should know: problems without surviving solutions,
+    fits at a bound of beta."""
+    notes = [
+        f"`{name}`: no surviving solution for problem(s) {', '.join(map(str, ids))} "
+        "(predicted at 0.5)."
+        for name, ids in run.unsolved.items()
+    ]
+    for (v, e), f in analysis.fits.items():
+        if f.beta == 0.0:
+            notes.append(f"`{v}` on `{e}`: beta fitted at 0 (cost differences do not help).")
+    return notes
+
+
+def write_predictions(run: ModelRun, analysis: Analysis, out: Path) -> list[Path]:
+    """solutions.csv, and predictions.csv at beta = 1 and at each experiment's fitted beta."""
+    rows = []
+    for name, vp in run.predictions.items():
+        fitted = sorted({round(f.beta, 6) for (v, _), f in analysis.fits.items() if v == name})
+        rows += prediction_rows({name: vp}, sorted({1.0, *fitted}))
+    return [
+        write_csv(out / PREDICTIONS_CSV, PREDICTION_COLUMNS, rows),
+        write_csv(out / SOLUTIONS_CSV, SOLUTION_COLUMNS, solution_rows(run)),
+    ]
+
+
+def run(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
+    problem_set = load_problems(args.problems)
+    data = load_human_data(args.data, problem_set)  # every check before any computing
+    wanted = set(data["problem"])
+    problems = [p for p in problem_set.problems if p.id in wanted]
+    variants = [preset(name) for name in dict.fromkeys(args.variants or PRESETS)]
+    print(f"predicting {len(problems)} problems x {len(variants)} variants ...", flush=True)
+    model = run_model(
+        problems,
+        variants,
+        cache_dir=args.cache_dir,
+        use_cache=not args.no_cache,
+        n_jobs=args.jobs,
+    )
+    predicted = time.perf_counter()
+    analysis = analyse(
+        model.predictions,
+        data,
+        n_samples=args.samples,
+        seed=args.seed,
+        method=args.method,
+        fit_lapse=True if args.fit_lapse else None,
+        comparisons=DEFAULT_COMPARISONS,
+        participants=not args.no_participants,
+        progress=not args.no_progress,
+    )
+    out = Path(args.out)
+    written = write_predictions(model, analysis, out)
+    written += write_report(
+        analysis,
+        out,
+        title=f"Model comparison: {Path(args.problems).stem} problems, {Path(args.data).stem} data",
+        provenance={
+            "command": f"`{command_line(args)}`",
+            "problems": f"{len(problems)} of `{shown(args.problems)}`",
+            "variants": ", ".join(f"`{v.name}`" for v in variants),
+        },
+        notes=run_notes(model, analysis),
+        extra_files={
+            PREDICTIONS_CSV: "P(one hand) per problem and variant at beta = 1 and fitted betas",
+            SOLUTIONS_CSV: "every solution with its costs, verdict and reason",
+        },
+    )
+    end = time.perf_counter()
+    print(
+        f"predictions {predicted - start:.1f} s, fitting and report {end - predicted:.1f} s; "
+        f"wrote {len(written)} files to {out}"
+    )
+    for e in analysis.experiments:
+        best = analysis.best(e)
+        print(f"  {e}: best variant by AIC {best.variant} (beta {best.beta:.3f}, r {best.r:.3f})")
+    return 0
