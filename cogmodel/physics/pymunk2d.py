@@ -9,6 +9,12 @@ Numerics: gravity 9.81 m/s^2, restitution 0, a 1 ms step (0.5 ms in the referenc
 30 solver iterations. Chipmunk multiplies the two shapes' friction coefficients, so every shape
 gets sqrt(friction) and every contact the table's value. Its default collision slop (0.1 length
 units, made for pixels) would let a 5 cm block sink 10 cm; here it is 0.5 mm.
+
+Corners are rounded by 0.2 mm (the outer size stays the block's). With sharp corners Chipmunk
+gives a corner-on-corner contact the normal of one of the two faces, so two blocks leaning on
+each other top corner to top corner (configuration 7 of the paper's set, an upside-down V) slide
+apart, while DART's 3D edge-edge contact holds them, as real blocks are held. The rounding moves
+the tipping point of a block on a block edge inwards by ~0.3 mm, far below what photos resolve.
 """
 
 from __future__ import annotations
@@ -23,6 +29,7 @@ from cogmodel.scene import Pose, Scene
 
 GRAVITY = 9.81
 COLLISION_SLOP = 0.0005
+CORNER_RADIUS = 0.0002
 _TABLE_SIZE = (4.0, 0.2)
 
 
@@ -56,7 +63,8 @@ class PymunkSimulation:
                 self.free.append(body)
             body.position = (block.pose.x, block.pose.z)
             body.angle = block.pose.angle
-            shape = pymunk.Poly.create_box(body, size)
+            core = (block.width - 2 * CORNER_RADIUS, block.height - 2 * CORNER_RADIUS)
+            shape = pymunk.Poly.create_box(body, core, CORNER_RADIUS)
             self._configure(shape, friction)
             self.space.add(body, shape)
             self.bodies.append(body)
