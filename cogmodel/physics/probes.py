@@ -38,6 +38,15 @@ def leaning_pose(face_x: float, angle: float = LEAN) -> tuple[float, float, floa
     return float(face_x - top[0]), float(-corners[:, 1].min()), angle
 
 
+def a_frame_poses(angle: float = 0.5) -> tuple[tuple[float, float, float], ...]:
+    """Two blocks on the table leaning on each other top corner to top corner, meeting at x = 0
+    (an upside-down V, as in the paper's configuration 7); ``angle`` > 0 is the lean of each."""
+    corners = Block("L", "red", Pose(0.0, 0.0, -angle)).corners()
+    top_right = corners[2]  # local (+w/2, +h/2): the corner that meets the other block's
+    x, z = float(-top_right[0]), float(-corners[:, 1].min())
+    return (x, z, -angle), (-x, z, angle)
+
+
 UPRIGHT = scene((0.0, H / 2, 0.0))
 LYING = scene((0.0, W / 2, math.pi / 2))
 TOWER = scene((0.0, H / 2, 0.0), (0.0, 1.5 * H, 0.0), (0.0, 2.5 * H, 0.0))
@@ -48,6 +57,7 @@ LEANING = scene((0.0, H / 2, 0.0), leaning_pose(W / 2))
 #: A upright; B lying across its top, centre 1 cm past A's right edge; C upright on B's left end
 #: as the counterweight (the centre of B and C together lies 5 mm inside A's edge).
 CANTILEVER = scene((0.0, H / 2, 0.0), (0.035, H + W / 2, math.pi / 2), (0.005, H + W + H / 2, 0.0))
+A_FRAME = scene(*a_frame_poses())
 #: A lifted 10 cm off the table with B on top (stands only while a hand holds A).
 LIFTED = scene((0.0, H / 2 + 0.1, 0.0), (0.0, 1.5 * H + 0.1, 0.0))
 
@@ -66,11 +76,13 @@ PROBES: tuple[Probe, ...] = (
     Probe("tower of 3", TOWER, frozenset(), True),
     Probe("leaning", LEANING, frozenset(), True),
     Probe("cantilever", CANTILEVER, frozenset(), True),
+    Probe("A-frame", A_FRAME, frozenset(), True),
     Probe("lifted, held", LIFTED, frozenset("A"), True),
     Probe("tilted alone", scene(tilted_pose(LEAN)), frozenset(), False),
     Probe("overhang", OVERHANG, frozenset(), False),
     Probe("leaning, support removed", LEANING.without("A"), frozenset(), False),
     Probe("cantilever, no counterweight", CANTILEVER.without("C"), frozenset(), False),
+    Probe("A-frame, one side removed", A_FRAME.without("B"), frozenset(), False),
     Probe("lifted, let go", LIFTED, frozenset(), False),
     Probe(
         "tower, top 3 cm off",
