@@ -1,7 +1,9 @@
 """Check that every configuration of a problem file stands, in DART and/or pymunk.
 
 Exit status 0 if all are stable, 1 if any is unstable or its simulation failed (the failure is
-reported in that configuration's entry; the other configurations are still checked).
+reported in that configuration's entry; the other configurations are still checked). Checks stop
+as soon as the verdict is certain, so an unstable configuration's energy is the sum up to that
+point, just past the 0.1 J threshold, not the full second's.
 """
 
 from __future__ import annotations
