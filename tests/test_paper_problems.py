@@ -131,13 +131,7 @@ def test_configuration_is_stable_in_dart(ps, config):
     assert r.stable, f"configuration {config}: energy {r.energy:.3g} J"
 
 
-@pytest.mark.parametrize("config", [c for c in range(35) if c != 7])
+@pytest.mark.parametrize("config", range(35))
 def test_configuration_is_stable_in_pymunk(ps, config):
-    assert check_stability(ps.configuration(config), engine="pymunk").stable
-
-
-@pytest.mark.xfail(
-    strict=True, reason="inverted V of config 7 reads 0.100 J in pymunk: corners slide (README)"
-)
-def test_inverted_v_is_stable_in_pymunk(ps):
-    assert check_stability(ps.configuration(7), engine="pymunk").stable
+    r = check_stability(ps.configuration(config), engine="pymunk")
+    assert r.stable, f"configuration {config}: energy {r.energy:.3g} J"
