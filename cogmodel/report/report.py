@@ -81,7 +81,8 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
-def _comparison_table(analysis: Analysis) -> str:
+def comparison_markdown(analysis: Analysis) -> str:
+    """The paper's comparison table: variants x experiments with r, CI, CV r, beta and AIC."""
     exps = list(analysis.experiments)
     best = {e: analysis.best(e).variant for e in exps}
     header = ["variant"]
@@ -104,7 +105,8 @@ def _comparison_table(analysis: Analysis) -> str:
     return markdown_table(header, rows)
 
 
-def _tests_table(analysis: Analysis) -> str:
+def tests_markdown(analysis: Analysis) -> str:
+    """The paired comparisons with the difference in r, its CI and the bootstrap p."""
     rows = [
         [
             c.experiment,
@@ -239,8 +241,8 @@ def write_report(
         "## Data\n\n" + _human_section(analysis),
         "## Model comparison\n\nr = Pearson correlation of the fitted predictions with the data "
         "(95% bootstrap CI); CV r = leave-one-problem-out; bold = lowest AIC per experiment.\n\n"
-        + _comparison_table(analysis),
-        "## Paired comparisons\n\n" + _tests_table(analysis)
+        + comparison_markdown(analysis),
+        "## Paired comparisons\n\n" + tests_markdown(analysis)
         if analysis.comparisons
         else "## Paired comparisons\n\nNo pair of compared variants was run.",
         f"## Figures\n\n![Per-problem data and the best variant]({PROBLEMS_PNG})\n\n"

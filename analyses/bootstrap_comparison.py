@@ -1,0 +1,55 @@
+"""Bootstrap a paired comparison of two variants: difference in r, its CI and the p-value.
+
+    python analyses/bootstrap_comparison.py full-efficient symbolic [--samples 10000] [--seed 0]
+        [--problems FILE] [--data FILE] [--jobs N]
+
+p is the share of bootstrap samples in which the first variant's r is not above the second's
+(the paper's direct hypothesis test), both refitted on the very same resamples.
+"""
+
+from __future__ import annotations
+
+import argparse
+
+from cogmodel.fitting import analyse
+from cogmodel.humandata import DEFAULT_DATA, load_human_data
+from cogmodel.model.predict import predict
+from cogmodel.model.variants import PRESETS, preset
+from cogmodel.report.report import tests_markdown
+from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("variant_a", choices=list(PRESETS))
+    parser.add_argument("variant_b", choices=list(PRESETS))
+    parser.add_argument("--samples", type=int, default=10_000)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--problems", default=str(DEFAULT_PROBLEMS))
+    parser.add_argument("--data", default=str(DEFAULT_DATA))
+    parser.add_argument("--jobs", type=int, default=1)
+    args = parser.parse_args()
+
+    problem_set = load_problems(args.problems)
+    data = load_human_data(args.data, problem_set)
+    wanted = set(data["problem"])
+    problems = [p for p in problem_set.problems if p.id in wanted]
+    names = [args.variant_a, args.variant_b]
+    preds = predict(problems, [preset(n) for n in names], n_jobs=args.jobs)
+    result = analyse(
+        preds,
+        data,
+        n_samples=args.samples,
+        seed=args.seed,
+        comparisons=[(args.variant_a, args.variant_b)],
+        progress=True,
+    )
+    for (variant, experiment), boot in result.boot.items():
+        lo, hi = boot.ci()
+        r = result.fits[variant, experiment].r
+        print(f"{variant:<24} {experiment:<10} r = {r:.3f} [{lo:.3f}, {hi:.3f}]")
+    print(tests_markdown(result))
+
+
+if __name__ == "__main__":
+    main()
