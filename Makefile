@@ -17,7 +17,7 @@ setup: $(STAMP)
 # The main job: everything the reports/ folder shows, regenerated from problems/ and data/.
 reproduce: $(STAMP)
 	$(BIN)/cogmodel gallery
-	$(BIN)/cogmodel stability
+	$(BIN)/cogmodel stability --out reports
 
 # The default test run (slow tests excluded; CI runs exactly this via .ci/run).
 test: $(STAMP)

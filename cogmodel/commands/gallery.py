@@ -3,13 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import os
-import tempfile
 from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from cogmodel.report import draw_scene, write_figure
+from cogmodel.fileio import atomic_write, display_path, save_figure
+from cogmodel.report import draw_scene
 from cogmodel.scene import DEFAULT_PROBLEMS, ProblemSet, load_problems
 
 
@@ -27,8 +26,8 @@ def write_gallery(ps: ProblemSet, out: Path) -> Path:
     lines = [
         "# Problems",
         "",
-        f"Side views of `{ps.source}` (x along the table, z up, metres; green squares are the",
-        "spots). Compare with the photos in the paper's problem images.",
+        f"Side views of `{display_path(ps.source)}` (x along the table, z up, metres; green",
+        "squares are the spots). Compare with the photos in the paper's problem images.",
         "",
     ]
     for p in ps.problems:
@@ -38,14 +37,9 @@ def write_gallery(ps: ProblemSet, out: Path) -> Path:
         draw_scene(axes[1], p.target, title=f"target: configuration {p.target.id}")
         fig.suptitle(f"Problem {p.id}", fontsize=11)
         name = f"problem_{p.id:02d}.png"
-        write_figure(fig, out / "problems" / name)
+        save_figure(fig, out / "problems" / name)
         lines += [f"## Problem {p.id}", "", f"![Problem {p.id}](problems/{name})", ""]
-    md = out / "problems.md"
-    fd, tmp = tempfile.mkstemp(dir=out, prefix=".problems.", suffix=".md")
-    with os.fdopen(fd, "w") as fh:
-        fh.write("\n".join(lines))
-    os.replace(tmp, md)
-    return md
+    return atomic_write(out / "problems.md", "\n".join(lines))
 
 
 def run(args: argparse.Namespace) -> int:

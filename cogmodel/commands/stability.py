@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
+from cogmodel.fileio import atomic_write, display_path
 from cogmodel.physics import ENGINES, check_stability
 from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
 
@@ -29,6 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="physics engine (default: both)",
     )
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    parser.add_argument(
+        "--out",
+        metavar="DIR",
+        help="also write the table as DIR/stability.md (the main job writes reports/)",
+    )
 
 
 def check_entry(scene: Scene, engines: tuple[str, ...]) -> dict:
@@ -44,6 +51,31 @@ def check_entry(scene: Scene, engines: tuple[str, ...]) -> dict:
     return entry
 
 
+def verdict_text(v: dict) -> str:
+    """One engine's verdict for a table cell."""
+    if "error" in v:
+        return f"ERROR {v['error']}"
+    return f"{'stable' if v['stable'] else 'UNSTABLE'} {v['energy']:.2e} J"
+
+
+def markdown(entries: list[dict], engines: tuple[str, ...], source: str) -> str:
+    """The stability table as a markdown page."""
+    lines = [
+        "# Stability of every configuration",
+        "",
+        f"Problem file `{source}`. The statistic is the blocks' kinetic energy summed at 1 kHz",
+        "from 0.1 s to 1 s of simulation (J); a configuration is stable below 0.1 J",
+        "(see `cogmodel/physics/__init__.py`). Checks stop once the verdict is certain.",
+        "",
+        "| configuration | " + " | ".join(engines) + " |",
+        "|---|" + "---|" * len(engines),
+    ]
+    for entry in entries:
+        cells = [verdict_text(entry[e]) for e in engines]
+        lines.append(f"| {entry['id']} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
 def run(args: argparse.Namespace) -> int:
     problems = load_problems(args.problems)
     engines = ENGINES if args.engine == "both" else (args.engine,)
@@ -52,15 +84,12 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(entries, indent=2))
     else:
         for entry in entries:
-            cells = []
-            for engine in engines:
-                v = entry[engine]
-                verdict = (
-                    f"ERROR {v['error']}"
-                    if "error" in v
-                    else f"{'stable' if v['stable'] else 'UNSTABLE'} {v['energy']:.2e} J"
-                )
-                cells.append(f"{engine}: {verdict:<18}")
+            cells = [f"{e}: {verdict_text(entry[e]):<18}" for e in engines]
             print(f"configuration {entry['id']!s:>4}  " + "  ".join(cells))
+    if args.out:
+        path = atomic_write(
+            Path(args.out) / "stability.md", markdown(entries, engines, display_path(args.problems))
+        )
+        print(f"wrote {path}")
     ok = all(entry[e].get("stable", False) for entry in entries for e in engines)
     return 0 if ok else 1

@@ -6,16 +6,11 @@ else. Figures are written atomically with the Agg backend.
 
 from __future__ import annotations
 
-import os
-import tempfile
-from pathlib import Path
-
 import matplotlib
 
 matplotlib.use("Agg")
 
 from matplotlib.axes import Axes
-from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from cogmodel.scene import Scene
@@ -81,18 +76,3 @@ def draw_scene(
         spine.set_visible(False)
     if title:
         ax.set_title(title, fontsize=9)
-
-
-def write_figure(fig: Figure, path: str | Path, dpi: int = 100) -> Path:
-    """Save a figure atomically: a temporary file in the target directory, then a rename."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, format=path.suffix.lstrip(".") or "png")
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
