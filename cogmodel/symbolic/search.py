@@ -1,0 +1,324 @@
+"""Finding solution sets: exact enumeration (the paper's procedure), MCTS (UCT), and BFS.
+
+Enumeration. A depth-first search lists every move sequence of at most L moves that reaches the
+goal without repeating a state along the way. Every solution has an even length (each grasp is
+ended by exactly one place or fix of the same hand, and the goal holds nothing), so the bound is
+raised by two moves at a time -- the same as raising it by one and checking the next parity too.
+Following the paper, the bound grows until a round brings no new unique solution (uniqueness as in
+:mod:`cogmodel.symbolic.schedule`). A longer sequence never yields a shorter one's schedule, so this
+stops at the first length past the shortest solutions at which no solution exists. A
+:class:`Budget` (search nodes, seconds, longest bound) guards the procedure: when it runs out the
+result says so (``complete=False``), gives the last bound that was searched completely, and keeps
+every solution found so far.
+
+Symmetry: hands are interchangeable, so the search opens hands in order (a sequence may grasp with
+``hands[k]`` only after ``hands[k-1]`` has been used). Each mirror class of solutions still has a
+representative, and the plans are returned in canonical form (see ``schedule.canonical``).
+
+MCTS (UCT, as in the paper) grows a tree over move sequences; each iteration selects by UCB1,
+expands one move and finishes with a uniformly random roll-out (no repeated states, at most
+``Budget.max_length`` moves). A roll-out that reaches the goal scores ``1 / makespan`` (plus a
+small tie-break for fewer moves) and its schedule joins the solutions found. Seeded; budgeted in
+iterations and seconds.
+"""
+
+from __future__ import annotations
+
+import math
+import random
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from functools import lru_cache
+from typing import Literal
+
+from cogmodel.scene import Problem
+from cogmodel.symbolic.plan import HANDS, Move, Plan
+from cogmodel.symbolic.schedule import canonical, schedule
+from cogmodel.symbolic.state import (
+    PLAN_SETS,
+    PlanningError,
+    PlanSet,
+    State,
+    World,
+    apply_unchecked,
+    is_goal,
+    legal_moves,
+    symmetric_key,
+    world,
+)
+
+Method = Literal["enumerate", "mcts"]
+
+
+@dataclass(frozen=True)
+class Budget:
+    """Limits of one search. ``nodes``: states expanded (enumeration, summed over bounds);
+    ``seconds``: wall time; ``max_length``: the longest move sequence considered;
+    ``iterations``: MCTS iterations."""
+
+    nodes: int = 2_000_000
+    seconds: float = 120.0
+    max_length: int = 24
+    iterations: int = 4000
+
+
+@dataclass(frozen=True)
+class SearchStats:
+    """How a search went. ``bound``: the longest sequence length searched completely."""
+
+    method: str
+    nodes: int
+    bound: int
+    complete: bool
+    seconds: float
+    message: str
+
+
+@dataclass(frozen=True)
+class SolutionSet:
+    """The distinct solutions of one problem under one plan set, with the search statistics.
+
+    ``plans`` are sorted by (makespan, number of moves, text) so the order is reproducible.
+    """
+
+    problem: int
+    plan_set: str
+    hands: tuple[str, ...]
+    plans: tuple[Plan, ...]
+    stats: SearchStats = field(compare=False)
+
+    @property
+    def one_hand(self) -> tuple[Plan, ...]:
+        return tuple(p for p in self.plans if p.one_hand)
+
+    @property
+    def two_hand(self) -> tuple[Plan, ...]:
+        return tuple(p for p in self.plans if not p.one_hand)
+
+    def min_s(self, one_hand: bool) -> int | None:
+        """The smallest makespan among the one-hand (or the other) solutions; None if none."""
+        s = [p.makespan for p in (self.one_hand if one_hand else self.two_hand)]
+        return min(s, default=None)
+
+
+class _OutOfBudget(Exception):
+    pass
+
+
+def _sorted(plans) -> tuple[Plan, ...]:
+    return tuple(sorted(plans, key=lambda p: (p.makespan, len(p.steps), str(p.skeleton()))))
+
+
+def _key(p: Plan) -> tuple:
+    return p.steps
+
+
+def _canonical_plan(w: World, moves: list[Move]) -> Plan:
+    return canonical(schedule(w, moves), w.hands)
+
+
+def enumerate_solutions(
+    w: World, plan_set: PlanSet, budget: Budget
+) -> tuple[list[Plan], SearchStats]:
+    """The paper's procedure: raise the length bound until no new unique solution appears."""
+    t0 = time.perf_counter()
+    nodes = 0
+    found: dict[tuple, Plan] = {}
+    done_bound = 0
+
+    def dfs(state: State, path: set[State], moves: list[Move], opened: int, bound: int) -> None:
+        nonlocal nodes
+        nodes += 1
+        if nodes > budget.nodes:
+            raise _OutOfBudget(f"node budget of {budget.nodes} exhausted")
+        if nodes % 2048 == 0 and time.perf_counter() - t0 > budget.seconds:
+            raise _OutOfBudget(f"time budget of {budget.seconds:g} s exhausted")
+        if is_goal(state):
+            plan = _canonical_plan(w, moves)
+            found.setdefault(_key(plan), plan)
+            return
+        if len(moves) >= bound:
+            return
+        for move in legal_moves(w, state, plan_set, opened):
+            nxt, full = apply_unchecked(w, state, move)
+            key = symmetric_key(nxt)
+            if key in path:
+                continue
+            k = w.hands.index(move.hand)
+            path.add(key)
+            moves.append(full)
+            dfs(nxt, path, moves, max(opened, k + 2), bound)
+            moves.pop()
+            path.discard(key)
+
+    bound = 2
+    previous = -1
+    message = ""
+    complete = True
+    try:
+        while True:
+            if bound > budget.max_length:
+                complete = False
+                message = (
+                    f"length bound {budget.max_length} reached with new solutions still appearing"
+                )
+                break
+            dfs(w.start, {symmetric_key(w.start)}, [], 1, bound)
+            done_bound = bound
+            if found and len(found) == previous:
+                message = f"no new unique solution at length {bound}"
+                break
+            previous = len(found)
+            bound += 2
+    except _OutOfBudget as exc:
+        complete = False
+        message = (
+            f"{exc} while searching length {bound}; lengths up to {done_bound} are complete, "
+            f"{len(found)} solutions found so far"
+        )
+    stats = SearchStats("enumerate", nodes, done_bound, complete, time.perf_counter() - t0, message)
+    return list(found.values()), stats
+
+
+class _Node:
+    __slots__ = ("children", "moves", "opened", "state", "untried", "value", "visits")
+
+    def __init__(self, state: State, opened: int, untried: list[Move]) -> None:
+        self.state = state
+        self.opened = opened
+        self.untried = untried
+        self.children: list[tuple[Move, _Node]] = []
+        self.visits = 0
+        self.value = 0.0
+
+
+def mcts_solutions(
+    w: World, plan_set: PlanSet, budget: Budget, seed: int = 0, exploration: float = 1.0
+) -> tuple[list[Plan], SearchStats]:
+    """UCT search; returns every distinct solution met in the tree or in roll-outs."""
+    rng = random.Random(seed)
+    t0 = time.perf_counter()
+    found: dict[tuple, Plan] = {}
+    nodes = 0
+
+    def options(state: State, opened: int, path: set[State]) -> list[Move]:
+        out = []
+        for m in legal_moves(w, state, plan_set, opened):
+            if apply_unchecked(w, state, m)[0] not in path:
+                out.append(m)
+        return out
+
+    def reward(moves: list[Move]) -> float:
+        plan = _canonical_plan(w, moves)
+        found.setdefault(_key(plan), plan)
+        return 1.0 / plan.makespan + 1e-3 / len(moves)
+
+    root = _Node(w.start, 1, options(w.start, 1, {w.start}))
+    iterations = 0
+    message = f"{budget.iterations} iterations"
+    if is_goal(w.start):
+        found[()] = Plan(w.problem, ())
+    while iterations < budget.iterations and not is_goal(w.start):
+        if time.perf_counter() - t0 > budget.seconds:
+            message = f"time budget of {budget.seconds:g} s exhausted after {iterations} iterations"
+            break
+        iterations += 1
+        node, path, moves, trail = root, {w.start}, [], [root]
+        # Selection.
+        while not node.untried and node.children and not is_goal(node.state):
+            log_n = math.log(node.visits)
+            _, (move, node) = max(
+                enumerate(node.children),
+                key=lambda c: (
+                    c[1][1].value / c[1][1].visits
+                    + exploration * math.sqrt(log_n / c[1][1].visits)
+                    + 1e-9 * c[0]
+                ),
+            )
+            moves.append(move)
+            path.add(node.state)
+            trail.append(node)
+        # Expansion.
+        if node.untried and not is_goal(node.state) and len(moves) < budget.max_length:
+            move = node.untried.pop(rng.randrange(len(node.untried)))
+            state, full = apply_unchecked(w, node.state, move)
+            opened = max(node.opened, w.hands.index(move.hand) + 2)
+            path.add(state)
+            child = _Node(state, opened, [] if is_goal(state) else options(state, opened, path))
+            nodes += 1
+            node.children.append((full, child))
+            moves.append(full)
+            node = child
+            trail.append(node)
+        # Roll-out.
+        state, opened = node.state, node.opened
+        r = 0.0
+        while True:
+            if is_goal(state):
+                r = reward(moves)
+                break
+            if len(moves) >= budget.max_length:
+                break
+            opts = options(state, opened, path)
+            if not opts:
+                break
+            move = opts[rng.randrange(len(opts))]
+            state, full = apply_unchecked(w, state, move)
+            opened = max(opened, w.hands.index(move.hand) + 2)
+            path.add(state)
+            moves.append(full)
+        for n in trail:
+            n.visits += 1
+            n.value += r
+    stats = SearchStats(
+        "mcts",
+        nodes,
+        budget.max_length,
+        False,
+        time.perf_counter() - t0,
+        f"{message}; {len(found)} distinct solutions",
+    )
+    return list(found.values()), stats
+
+
+def shortest_length(w: World, plan_set: PlanSet = "all") -> tuple[int, list[Move]] | None:
+    """Breadth-first search on plan length: the fewest moves to the goal and one such sequence."""
+    parent: dict[State, tuple[State, Move] | None] = {w.start: None}
+    queue = deque([w.start])
+    while queue:
+        state = queue.popleft()
+        if is_goal(state):
+            moves: list[Move] = []
+            while parent[state] is not None:
+                state, move = parent[state]
+                moves.append(move)
+            return len(moves), moves[::-1]
+        for move in legal_moves(w, state, plan_set):
+            nxt, full = apply_unchecked(w, state, move)
+            if nxt not in parent:
+                parent[nxt] = (state, full)
+                queue.append(nxt)
+    return None
+
+
+@lru_cache(maxsize=512)
+def solve(
+    problem: Problem,
+    plan_set: PlanSet = "efficient",
+    method: Method = "enumerate",
+    hands: tuple[str, ...] = HANDS,
+    seed: int = 0,
+    budget: Budget = Budget(),
+) -> SolutionSet:
+    """The solution set of a problem (cached in memory by the problem's content and settings)."""
+    if plan_set not in PLAN_SETS:
+        raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
+    w = world(problem, tuple(hands))
+    if method == "enumerate":
+        plans, stats = enumerate_solutions(w, plan_set, budget)
+    elif method == "mcts":
+        plans, stats = mcts_solutions(w, plan_set, budget, seed)
+    else:
+        raise PlanningError(f"unknown search method {method!r} (choose enumerate or mcts)")
+    return SolutionSet(problem.id, plan_set, w.hands, _sorted(plans), stats)

@@ -1,0 +1,470 @@
+"""The symbolic world: states, moves and their preconditions (the "Symbolic plans" section).
+
+A :class:`World` holds what never changes while a problem is solved: the blocks, the hands, the
+initial and target support relations (read off the metric scenes by
+:func:`cogmodel.scene.relations`) and a few metric facts precomputed from the poses. A
+:data:`State` is a tuple with one entry per block (in ``World.names`` order):
+
+* ``("f",)`` -- fixed: at its target pose on its target supports; never moved again;
+* ``("h", k)`` -- held by hand ``World.hands[k]``;
+* ``("r", supports, status)`` -- resting, not final, on ``supports`` (``table`` and/or block
+  names). ``status`` says what is known of its pose: 0 = still at its initial pose (never moved),
+  1 = moved only as a passenger (its pose relative to its supports is the initial one),
+  2 = placed by a hand (its pose is "somewhere" on its support).
+
+Which hand holds what follows from the entries. Rules (the lead's decisions, see the issue):
+
+* ``Grasp(obj, hand)``: the hand is empty; ``obj`` is neither held, fixed, nor riding on a held
+  block. Every block resting only on ``obj`` (transitively: on obj or on its passengers) rides
+  along: the move is a multi-block move and ``Move.carried`` lists the passengers. A block that
+  rests partly on a moving block and partly on something staying (leaning on it, a bridge over
+  it) does not ride along: it keeps its other supports and is *disturbed* (status 2, pose
+  unknown) -- it may fall, which the physics layer judges (the paper's recoverable falls), and the
+  plan moves it later. Two blocks leaning on each other can thus be grasped one by each hand.
+* ``Place(obj, support, hand)``: a non-final placement on the table or on a block that is not held,
+  not riding on a held block and has a clear top (nothing rests on it).
+* ``Fix(obj, support, hand)``: the final placement at the target pose. Allowed when every target
+  support is the table or a fixed block (except partners in a support cycle, such as two blocks
+  leaning on each other: see :attr:`World.needs`) and the target place is free (below).
+  ``support`` is the first block among the target supports (the block leaned on, one pier of a
+  bridge), else ``table``. Passengers that rode rigidly on ``obj`` since the start and thereby
+  arrive at their own target pose (a whole tower moved at once) become fixed with it.
+* Free places. The table has the designated spots and free area beside them; a non-final
+  placement on the table goes to a parking place in that free area, which never overlaps a target
+  place and always has room (so all parked table positions are one symbolic place). A target place
+  is occupied by a block still at its initial pose whose outline overlaps the target outline
+  (metric test, :attr:`World.conflicts`), and by any non-final moved block resting on one of the
+  target's block supports (a block placed "somewhere" on top of a support fills its top).
+* A block whose pose and supports already match the target, and whose supports are themselves in
+  place, is fixed from the start (problem 1: the blue block never moves).
+* Goal: every block fixed.
+
+The physics/model layer can rebuild a state from a settled mid-plan scene with
+:func:`world_from_scene` (plus which blocks are held and which are fixed) and replay the rest of a
+plan with :func:`applicable` / :func:`apply`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Collection, Mapping
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Literal
+
+from cogmodel.errors import CogmodelError
+from cogmodel.scene import TABLE, Block, Problem, Scene, relations
+from cogmodel.scene.planar import contact
+from cogmodel.scene.relations import reduced_angle
+from cogmodel.symbolic.plan import HANDS, Move
+
+PlanSet = Literal["efficient", "all"]
+PLAN_SETS: tuple[str, ...] = ("efficient", "all")
+
+Entry = tuple
+State = tuple[Entry, ...]
+FIXED: Entry = ("f",)
+
+
+class PlanningError(CogmodelError):
+    """A target that cannot be reached, a move that does not apply, or an impossible request."""
+
+
+@dataclass(frozen=True)
+class World:
+    """Everything about a problem that stays put during the search.
+
+    ``needs``: per block, the target block supports that must be fixed before it may be fixed --
+    all of them except those in a support cycle with it (blocks leaning on each other are fixed
+    one after the other, the first against a partner that is not final yet; the physics layer
+    judges whether that is stable). ``conflicts`` holds pairs ``(z, obj)`` of block indices: block
+    z at its initial pose overlaps obj's target outline. ``rigid_lands`` holds pairs ``(x, obj)``:
+    a passenger x carried rigidly on obj from x's initial pose lands on x's target pose when obj
+    is fixed.
+    """
+
+    problem: int
+    names: tuple[str, ...]
+    hands: tuple[str, ...]
+    target_supports: tuple[tuple[str, ...], ...]
+    needs: tuple[frozenset[int], ...]
+    conflicts: frozenset[tuple[int, int]]
+    rigid_lands: frozenset[tuple[int, int]]
+    start: State
+
+    @cached_property
+    def index(self) -> dict[str, int]:
+        return {n: i for i, n in enumerate(self.names)}
+
+    @cached_property
+    def target_blocks(self) -> tuple[frozenset[int], ...]:
+        """Per block: the indices of its target block supports (the table left out)."""
+        return tuple(
+            frozenset(self.index[s] for s in sup if s != TABLE) for sup in self.target_supports
+        )
+
+    def fix_support(self, i: int) -> str:
+        """The support named in Fix(obj, support, hand): the first block support, else table."""
+        blocks = [s for s in self.target_supports[i] if s != TABLE]
+        return blocks[0] if blocks else TABLE
+
+
+def _poses_match(a: Block, b: Block, position: float, angle: float) -> bool:
+    """Same place within tolerance; a box turned by half a revolution looks the same."""
+    d = math.hypot(a.pose.x - b.pose.x, a.pose.z - b.pose.z)
+    return d <= position and abs(reduced_angle(a.pose.angle - b.pose.angle)) <= angle
+
+
+def _carried_pose(x: Block, base_from: Block, base_to: Block, turn: float) -> Block:
+    """Where x lands when it rides rigidly on a block moved from ``base_from`` to ``base_to``."""
+    c, s = math.cos(turn), math.sin(turn)
+    dx, dz = x.pose.x - base_from.pose.x, x.pose.z - base_from.pose.z
+    pose = type(x.pose)(
+        base_to.pose.x + c * dx - s * dz, base_to.pose.z + s * dx + c * dz, x.pose.angle + turn
+    )
+    return x.moved(pose)
+
+
+def _check_target(names: tuple[str, ...], target: Scene) -> None:
+    missing = sorted(set(target.names) - set(names))
+    if missing:
+        raise PlanningError(
+            f"target {target.id!r}: block(s) {', '.join(missing)} are not in the initial scene"
+        )
+    absent = sorted(set(names) - set(target.names))
+    if absent:
+        raise PlanningError(
+            f"target {target.id!r}: no target pose for block(s) {', '.join(absent)}"
+        )
+
+
+def mutual_groups(supports: Mapping[str, tuple[str, ...]]) -> dict[str, frozenset[str]]:
+    """Per block, the blocks that support each other with it (a cycle of the support graph, such
+    as two blocks leaning on each other in problem 7); a block outside any cycle is alone."""
+    reach = {n: {s for s in sup if s in supports} for n, sup in supports.items()}
+    grew = True
+    while grew:
+        grew = False
+        for n in reach:
+            more = set().union(*(reach[m] for m in reach[n])) - reach[n]
+            if more:
+                reach[n] |= more
+                grew = True
+    return {n: frozenset({n} | {m for m in reach[n] if n in reach[m]}) for n in supports}
+
+
+def world_from_scene(
+    scene: Scene,
+    target: Scene,
+    hands: tuple[str, ...] = HANDS,
+    held: Mapping[str, str] | None = None,
+    fixed: Collection[str] | None = None,
+    problem: int = 0,
+) -> World:
+    """The world of re-arranging ``scene`` into ``target``; its ``start`` state reads ``scene``.
+
+    ``held`` maps hand names to the block each holds (blocks resting on a held block ride in that
+    hand). ``fixed`` names the blocks already final; each must be at its target pose on its target
+    supports. Without ``fixed``, every block in place (pose and supports match, supports in place)
+    counts as fixed -- the rule for a problem's initial scene.
+    """
+    if len(set(hands)) != len(hands) or not hands:
+        raise PlanningError(f"hands must be distinct names, got {hands!r}")
+    held = dict(held or {})
+    names = scene.names
+    tol = scene.tolerances
+    rel, trel = relations(scene), relations(target)
+    supports = {n: rel.rests_on(n) for n in names}
+    _check_target(names, target)
+    tsupports = {n: trel.rests_on(n) for n in names}
+    groups = mutual_groups(tsupports)
+    for hand, name in held.items():
+        if hand not in hands:
+            raise PlanningError(f"held: unknown hand {hand!r} (hands: {', '.join(hands)})")
+        if name not in names:
+            raise PlanningError(f"held: block {name!r} is not in scene {scene.id!r}")
+    if len(set(held.values())) != len(held):
+        raise PlanningError(f"held: a block cannot be in two hands: {held!r}")
+
+    def in_place(n: str) -> bool:
+        return set(supports[n]) == set(tsupports[n]) and _poses_match(
+            scene.block(n), target.block(n), tol.position, tol.angle
+        )
+
+    def settled(n: str, final: set[str]) -> bool:
+        """Whether n's supports outside its mutual group are the table or final."""
+        return all(s == TABLE or s in final or s in groups[n] for s in tsupports[n])
+
+    if fixed is None:
+        final: set[str] = set()
+        grew = True
+        while grew:
+            grew = False
+            for n in names:
+                group = groups[n]
+                if n in final or any(m in held.values() or not in_place(m) for m in group):
+                    continue
+                if all(settled(m, final) for m in group):
+                    final |= group
+                    grew = True
+    else:
+        final = set(fixed)
+        for n in sorted(final):
+            if n not in names:
+                raise PlanningError(f"fixed: block {n!r} is not in scene {scene.id!r}")
+            if n in held.values():
+                raise PlanningError(f"fixed: block {n!r} is held, so it cannot be final")
+            if not in_place(n):
+                raise PlanningError(f"fixed: block {n!r} is not at its target pose and supports")
+            for s in tsupports[n]:
+                if s in held.values():
+                    raise PlanningError(f"fixed: block {n!r} rests on held block {s!r}")
+                if s != TABLE and s not in final:
+                    raise PlanningError(f"fixed: block {n!r} rests on {s!r}, which is not fixed")
+
+    hand_of = {name: hands.index(hand) for hand, name in held.items()}
+    start = []
+    for n in names:
+        if n in final:
+            start.append(FIXED)
+        elif n in hand_of:
+            start.append(("h", hand_of[n]))
+        else:
+            start.append(("r", supports[n], 0))
+
+    blocks = {n: scene.block(n) for n in names}
+    goals = {n: target.block(n) for n in names}
+    conflicts = set()
+    lands = set()
+    for i, z in enumerate(names):
+        for j, o in enumerate(names):
+            if i == j:
+                continue
+            if contact(blocks[z].corners(), goals[o].corners()).gap < -tol.contact:
+                conflicts.add((i, j))
+            turn = goals[o].pose.angle - blocks[o].pose.angle
+            for t in (turn, turn + math.pi):
+                moved = _carried_pose(blocks[z], blocks[o], goals[o], t)
+                if _poses_match(moved, goals[z], tol.position, tol.angle):
+                    lands.add((i, j))
+    return World(
+        problem=problem,
+        names=names,
+        hands=tuple(hands),
+        target_supports=tuple(tsupports[n] for n in names),
+        needs=tuple(
+            frozenset(names.index(s) for s in tsupports[n] if s != TABLE and s not in groups[n])
+            for n in names
+        ),
+        conflicts=frozenset(conflicts),
+        rigid_lands=frozenset(lands),
+        start=tuple(start),
+    )
+
+
+def world(problem: Problem, hands: tuple[str, ...] = HANDS) -> World:
+    """The world of a problem, starting from its initial scene."""
+    return world_from_scene(problem.initial, problem.target, hands, problem=problem.id)
+
+
+def symmetric_key(state: State) -> State:
+    """The state up to a renaming of the hands (which hand holds which block does not matter)."""
+    return tuple(("h",) if e[0] == "h" else e for e in state)
+
+
+def is_goal(state: State) -> bool:
+    return all(e == FIXED for e in state)
+
+
+def held_by(state: State, k: int) -> int | None:
+    """Index of the block hand k holds, or None."""
+    for i, e in enumerate(state):
+        if e[0] == "h" and e[1] == k:
+            return i
+    return None
+
+
+def load(w: World, state: State, i: int) -> list[int]:
+    """The passengers of block i: blocks resting only on i or on other passengers, transitively
+    (they ride along when i moves)."""
+    names = {w.names[i]}
+    out: list[int] = []
+    grew = True
+    while grew:
+        grew = False
+        for j, e in enumerate(state):
+            if e[0] == "r" and j not in out and j != i and all(s in names for s in e[1]):
+                out.append(j)
+                names.add(w.names[j])
+                grew = True
+    return sorted(out)
+
+
+def _in_hands(w: World, state: State) -> set[int]:
+    """Blocks that are held or ride on a held block."""
+    out = {i for i, e in enumerate(state) if e[0] == "h"}
+    for i in list(out):
+        out.update(load(w, state, i))
+    return out
+
+
+def _has_on_top(w: World, state: State, i: int) -> bool:
+    name = w.names[i]
+    return any(e[0] == "r" and name in e[1] for e in state)
+
+
+def occupies(w: World, entry: Entry, z: int, obj: int) -> bool:
+    """Whether block z, in this entry, takes up obj's target place."""
+    if entry[0] != "r":
+        return False
+    if entry[2] == 0:
+        return (z, obj) in w.conflicts
+    targets = {w.names[s] for s in w.target_blocks[obj]}
+    return any(s in targets for s in entry[1])
+
+
+def _fix_blocked(w: World, state: State, i: int, riding: list[int]) -> str | None:
+    for s in w.needs[i]:
+        if state[s] != FIXED:
+            return f"its target support {w.names[s]} is not fixed"
+    for z, e in enumerate(state):
+        if z != i and z not in riding and occupies(w, e, z, i):
+            return f"its target place is taken by {w.names[z]}"
+    return None
+
+
+def why_not(w: World, state: State, move: Move) -> str | None:
+    """Why the move does not apply in this state (None if it does). ``carried`` is ignored."""
+    if move.hand not in w.hands:
+        return f"unknown hand {move.hand!r}"
+    if move.obj not in w.index:
+        return f"unknown block {move.obj!r}"
+    k, i = w.hands.index(move.hand), w.index[move.obj]
+    entry = state[i]
+    if move.kind == "grasp":
+        if held_by(state, k) is not None:
+            return f"{move.hand} is not empty"
+        if entry == FIXED:
+            return f"{move.obj} is fixed"
+        if i in _in_hands(w, state):
+            return f"{move.obj} is held or rides on a held block"
+        return None
+    if entry != ("h", k):
+        return f"{move.hand} does not hold {move.obj}"
+    if move.kind == "fix":
+        if move.support is not None and move.support != w.fix_support(i):
+            return f"{move.obj}'s target support is {w.fix_support(i)}, not {move.support}"
+        reason = _fix_blocked(w, state, i, load(w, state, i))
+        return None if reason is None else f"cannot fix {move.obj}: {reason}"
+    if move.kind == "place":
+        s = move.support
+        if s == TABLE:
+            return None
+        if s not in w.index or s == move.obj:
+            return f"cannot place {move.obj} on {s!r}"
+        j = w.index[s]
+        if j in _in_hands(w, state):
+            return f"{s} is held or rides on a held block"
+        if _has_on_top(w, state, j):
+            return f"{s} does not have a clear top"
+        return None
+    return f"unknown move kind {move.kind!r}"
+
+
+def applicable(w: World, state: State, move: Move) -> bool:
+    return why_not(w, state, move) is None
+
+
+def _carried(w: World, state: State, i: int) -> tuple[str, ...]:
+    return tuple(sorted(w.names[j] for j in load(w, state, i)))
+
+
+def apply(w: World, state: State, move: Move) -> tuple[State, Move]:
+    """The state after the move, and the move with its ``carried`` passengers filled in."""
+    reason = why_not(w, state, move)
+    if reason is not None:
+        raise PlanningError(f"{move} does not apply: {reason}")
+    return apply_unchecked(w, state, move)
+
+
+def apply_unchecked(w: World, state: State, move: Move) -> tuple[State, Move]:
+    """:func:`apply` without the precondition check (for moves from :func:`legal_moves`)."""
+    k, i = w.hands.index(move.hand), w.index[move.obj]
+    riding = load(w, state, i)
+    carried = tuple(sorted(w.names[j] for j in riding))
+    new = list(state)
+    # Blocks partly resting on the moving ones (leaning on them, bridging onto them) stay behind
+    # and lose those supports: they are disturbed, their pose is no longer known.
+    moving = {w.names[j] for j in [*riding, i]}
+    for j, e in enumerate(state):
+        if e[0] == "r" and j not in riding and j != i and moving & set(e[1]):
+            new[j] = ("r", tuple(s for s in e[1] if s not in moving), 2)
+    if move.kind == "grasp":
+        for j in riding:
+            new[j] = ("r", state[j][1], max(state[j][2], 1))
+        new[i] = ("h", k)
+        return tuple(new), Move("grasp", move.obj, move.hand, None, carried)
+    if move.kind == "place":
+        new[i] = ("r", (move.support,), 2)
+        return tuple(new), Move("place", move.obj, move.hand, move.support, carried)
+    new[i] = FIXED
+    # Passengers that rode rigidly on obj since the start may land on their own target pose.
+    rigid = {w.names[i]}
+    grew = True
+    while grew:
+        grew = False
+        for j in riding:
+            e = new[j]
+            if e[0] == "r" and e[2] <= 1 and w.names[j] not in rigid and set(e[1]) & rigid:
+                rigid.add(w.names[j])
+                grew = True
+    grew = True
+    while grew:
+        grew = False
+        for j in riding:
+            e = new[j]
+            if (
+                e[0] == "r"
+                and w.names[j] in rigid
+                and (j, i) in w.rigid_lands
+                and set(e[1]) == set(w.target_supports[j])
+                and all(new[s] == FIXED for s in w.needs[j])
+            ):
+                new[j] = FIXED
+                grew = True
+    return tuple(new), Move("fix", move.obj, move.hand, w.fix_support(i), carried)
+
+
+def legal_moves(
+    w: World, state: State, plan_set: PlanSet = "all", hands_open: int | None = None
+) -> list[Move]:
+    """Every applicable move, with ``carried`` filled in.
+
+    ``plan_set="efficient"`` offers Place(obj, ...) only when Fix(obj, ...) is not available.
+    ``hands_open`` (for the search's symmetry reduction) offers grasps only to the first
+    ``hands_open`` hands.
+    """
+    moves: list[Move] = []
+    busy = _in_hands(w, state)
+    n_hands = len(w.hands) if hands_open is None else min(hands_open, len(w.hands))
+    for k, hand in enumerate(w.hands):
+        i = held_by(state, k)
+        if i is None:
+            if k >= n_hands:
+                continue
+            for j, e in enumerate(state):
+                if e[0] == "r" and j not in busy:
+                    moves.append(Move("grasp", w.names[j], hand, None, _carried(w, state, j)))
+            continue
+        riding = load(w, state, i)
+        carried = tuple(sorted(w.names[j] for j in riding))
+        obj = w.names[i]
+        if _fix_blocked(w, state, i, riding) is None:
+            moves.append(Move("fix", obj, hand, w.fix_support(i), carried))
+            if plan_set == "efficient":
+                continue
+        moves.append(Move("place", obj, hand, TABLE, carried))
+        for j, e in enumerate(state):
+            if j != i and j not in busy and e[0] != "h" and not _has_on_top(w, state, j):
+                moves.append(Move("place", obj, hand, w.names[j], carried))
+    return moves
