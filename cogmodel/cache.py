@@ -83,10 +83,14 @@ def code_fingerprint(*modules: str) -> str:
     h = hashlib.sha256()
     for name in sorted(modules):
         mod = importlib.import_module(name)
-        path = Path(mod.__file__ or "")
-        files = sorted(path.parent.rglob("*.py")) if path.name == "__init__.py" else [path]
-        for f in files:
-            h.update(str(f.relative_to(path.parent)).encode())
+        if hasattr(mod, "__path__"):  # a package, possibly a namespace package without __init__
+            roots = [Path(p) for p in mod.__path__]
+            files = [(r, f) for r in roots for f in sorted(r.rglob("*.py"))]
+        else:
+            path = Path(mod.__file__ or "")
+            files = [(path.parent, path)]
+        for root, f in files:
+            h.update(str(f.relative_to(root)).encode())
             h.update(f.read_bytes())
     return h.hexdigest()
 

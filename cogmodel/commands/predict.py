@@ -1,0 +1,107 @@
+"""Predict P(one hand) per problem and variant; write reports/solutions.csv and predictions.csv."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+from cogmodel.errors import CogmodelError
+from cogmodel.model.predict import (
+    PREDICTION_COLUMNS,
+    SOLUTION_COLUMNS,
+    prediction_rows,
+    run_model,
+    solution_rows,
+    write_csv,
+)
+from cogmodel.model.variants import PRESETS, preset
+from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+
+_REPO = Path(__file__).resolve().parents[2]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--problems",
+        default=str(DEFAULT_PROBLEMS),
+        metavar="PATH",
+        help="problem file (default: the paper's set, problems/paper.toml)",
+    )
+    parser.add_argument(
+        "--variant",
+        action="append",
+        choices=list(PRESETS),
+        metavar="NAME",
+        help=f"variant to predict (repeatable; default: all of {', '.join(PRESETS)})",
+    )
+    parser.add_argument(
+        "--beta",
+        action="append",
+        type=float,
+        metavar="B",
+        help="inverse temperature for predictions.csv (repeatable; default 1)",
+    )
+    parser.add_argument(
+        "--problem",
+        action="append",
+        type=int,
+        metavar="ID",
+        help="only this problem (repeatable; default: all)",
+    )
+    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="joblib processes")
+    parser.add_argument(
+        "--scheduler",
+        metavar="ADDRESS",
+        help="run the problems on this Dask distributed scheduler (e.g. tcp://host:8786)",
+    )
+    parser.add_argument(
+        "--cache-dir",
+        metavar="DIR",
+        help="disk cache (default: $COGMODEL_CACHE or .cache/cogmodel in the repository)",
+    )
+    parser.add_argument("--no-cache", action="store_true", help="compute everything afresh")
+    parser.add_argument(
+        "--out",
+        default=str(_REPO / "reports"),
+        metavar="DIR",
+        help="where solutions.csv and predictions.csv go (default: reports/)",
+    )
+
+
+def run(args: argparse.Namespace) -> int:
+    problem_set = load_problems(args.problems)
+    problems = problem_set.problems
+    if args.problem:
+        known = {p.id for p in problems}
+        missing = sorted(set(args.problem) - known)
+        if missing:
+            raise CogmodelError(f"{args.problems}: no problem(s) {missing}")
+        problems = tuple(p for p in problems if p.id in set(args.problem))
+    variants = [preset(name) for name in dict.fromkeys(args.variant or PRESETS)]
+    betas = args.beta or [1.0]
+    start = time.perf_counter()
+    result = run_model(
+        problems,
+        variants,
+        cache_dir=args.cache_dir,
+        use_cache=not args.no_cache,
+        n_jobs=args.jobs,
+        scheduler=args.scheduler,
+    )
+    out = Path(args.out)
+    sol = write_csv(out / "solutions.csv", SOLUTION_COLUMNS, solution_rows(result))
+    pred = write_csv(
+        out / "predictions.csv", PREDICTION_COLUMNS, prediction_rows(result.predictions, betas)
+    )
+    print(
+        f"{len(problems)} problems x {len(variants)} variants in "
+        f"{time.perf_counter() - start:.1f} s"
+    )
+    for name, vp in result.predictions.items():
+        p = vp.p_one(betas).mean(axis=1)
+        means = ", ".join(f"beta={b:g}: {m:.3f}" for b, m in zip(betas, p, strict=True))
+        unsolved = f", no solution: {list(vp.unsolved)}" if vp.unsolved else ""
+        print(f"  {name:<24} mean P(one hand) {means}{unsolved}")
+    print(f"wrote {sol} and {pred}")
+    return 0

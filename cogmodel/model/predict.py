@@ -1,0 +1,281 @@
+"""Predictions for a problem set under many variants, computed once per distinct piece of work.
+
+The work is split by what it depends on: symbolic solutions by (problem, plan set), plan
+outcomes by (problem, plan set, :class:`Mode`); variants that share a plan set and a mode share
+the outcomes and differ only in how they score and choose, which is cheap. Each problem is one
+job (joblib processes, or a Dask cluster with ``scheduler``); the jobs share the disk cache.
+
+Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
+:mod:`cogmodel.model.choice`), and counted in :attr:`ModelRun.unsolved`.
+"""
+
+from __future__ import annotations
+
+import csv
+import os
+import tempfile
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import joblib
+import numpy as np
+
+from cogmodel.cache import Cache, code_fingerprint
+from cogmodel.errors import CogmodelError
+from cogmodel.model.choice import SolutionCosts, VariantPredictions
+from cogmodel.model.costs import FullCost
+from cogmodel.model.outcome import PlanOutcome
+from cogmodel.model.rollout import Mode, Rollouts, RolloutSettings
+from cogmodel.model.variants import Variant
+from cogmodel.scene import Problem
+from cogmodel.symbolic.search import SearchStats, SolutionSet, solve
+
+#: Outcomes of one problem: keyed by (plan set, mode), in the planner's order of solutions.
+ProblemOutcomes = dict[tuple[str, Mode], tuple[PlanOutcome, ...]]
+
+
+def mode_of(variant: Variant) -> Mode:
+    return Mode(variant.physics.engine, variant.needs_geometry)
+
+
+def _solutions(problem: Problem, which: str, cache: Cache) -> SolutionSet:
+    return cache.get_or_compute(
+        "solutions",
+        (problem, which),
+        lambda: solve(problem, plan_set=which),  # type: ignore[arg-type]
+        code_fingerprint("cogmodel.scene", "cogmodel.symbolic"),
+    )
+
+
+@dataclass(frozen=True)
+class ProblemResult:
+    """One problem's job: the planner's searches and the outcomes of their plans per mode."""
+
+    searches: dict[str, SearchStats]
+    outcomes: ProblemOutcomes
+
+
+def problem_outcomes(
+    problem: Problem,
+    needs: Sequence[tuple[str, Mode]],
+    cache: Cache,
+    settings: RolloutSettings,
+) -> ProblemResult:
+    """The outcomes of every plan of ``problem`` for each (plan set, mode) in ``needs``."""
+    rollouts = Rollouts(problem, cache, settings)
+    code = code_fingerprint(
+        "cogmodel.scene",
+        "cogmodel.symbolic",
+        "cogmodel.geometry",
+        "cogmodel.physics",
+        "cogmodel.model.outcome",
+        "cogmodel.model.rollout",
+    )
+    solutions = {which: _solutions(problem, which, cache) for which, _ in needs}
+    outcomes: ProblemOutcomes = {}
+    for which, mode in needs:
+        outcomes[which, mode] = cache.get_or_compute(
+            "outcomes",
+            (problem, which, mode, settings),
+            lambda w=which, m=mode: tuple(rollouts.outcome(p, m) for p in solutions[w].plans),
+            code,
+        )
+    return ProblemResult({w: s.stats for w, s in solutions.items()}, outcomes)
+
+
+@dataclass(frozen=True)
+class ModelRun:
+    """Everything one run computed: per-plan outcomes and each variant's predictions."""
+
+    problems: tuple[int, ...]
+    variants: tuple[Variant, ...]
+    outcomes: dict[int, ProblemOutcomes] = field(repr=False)
+    predictions: dict[str, VariantPredictions] = field(repr=False)
+    #: The planner's search statistics per (problem, plan set).
+    searches: dict[tuple[int, str], SearchStats] = field(repr=False)
+
+    @property
+    def incomplete_searches(self) -> tuple[tuple[int, str], ...]:
+        """(problem, plan set) whose search ran out of budget: their solution sets are partial."""
+        return tuple(k for k, s in self.searches.items() if not s.complete)
+
+    @property
+    def unsolved(self) -> dict[str, tuple[int, ...]]:
+        """Per variant, the problems with no surviving solution."""
+        return {name: vp.unsolved for name, vp in self.predictions.items() if vp.unsolved}
+
+
+def _solution_costs(
+    problem: int, variant: Variant, outcomes: Iterable[PlanOutcome]
+) -> SolutionCosts:
+    alive = [o for o in outcomes if o.survived]
+    return SolutionCosts(
+        problem,
+        tuple(o.plan.one_hand for o in alive),
+        tuple(float(variant.cost(o)) for o in alive),
+    )
+
+
+def run_model(
+    problems: Sequence[Problem],
+    variants: Sequence[Variant],
+    *,
+    cache_dir: Path | str | None = None,
+    use_cache: bool = True,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    settings: RolloutSettings | None = None,
+) -> ModelRun:
+    """Compute the outcomes every variant needs and turn them into predictions.
+
+    ``n_jobs`` joblib processes work on problems in parallel; ``scheduler`` (a Dask distributed
+    address such as ``tcp://host:8786``) sends the same jobs to that cluster instead.
+    """
+    names = [v.name for v in variants]
+    if len(set(names)) != len(names):
+        raise CogmodelError(f"variant names must be unique, got {names}")
+    if not problems:
+        raise CogmodelError("no problems to predict")
+    settings = settings or RolloutSettings()
+    cache = Cache(Path(cache_dir), enabled=use_cache) if cache_dir else Cache(enabled=use_cache)
+    needs = tuple(dict.fromkeys((v.plan_set.which, mode_of(v)) for v in variants))
+    jobs = (joblib.delayed(problem_outcomes)(p, needs, cache, settings) for p in problems)
+    results = _on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n_jobs)(jobs)
+    outcomes = {p.id: r.outcomes for p, r in zip(problems, results, strict=True)}
+    searches = {
+        (p.id, w): stats
+        for p, r in zip(problems, results, strict=True)
+        for w, stats in r.searches.items()
+    }
+    ids = tuple(p.id for p in problems)
+    predictions = {
+        v.name: VariantPredictions(
+            v.name,
+            ids,
+            tuple(_solution_costs(i, v, outcomes[i][v.plan_set.which, mode_of(v)]) for i in ids),
+            v.choice,
+        )
+        for v in variants
+    }
+    return ModelRun(ids, tuple(variants), outcomes, predictions, searches)
+
+
+def _on_dask(address: str, jobs: Iterable) -> list:
+    try:
+        from dask.distributed import Client
+    except ImportError as exc:  # the optional extra is missing
+        raise CogmodelError(
+            "--scheduler needs dask distributed: pip install 'cogmodel[dask]'"
+        ) from exc
+    try:
+        client = Client(address, timeout="10s")
+    except OSError as exc:
+        raise CogmodelError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
+    with client, joblib.parallel_config(backend="dask"):
+        return joblib.Parallel()(jobs)
+
+
+def predict(
+    problems: Sequence[Problem],
+    variants: Sequence[Variant],
+    *,
+    cache_dir: Path | str | None = None,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+) -> dict[str, VariantPredictions]:
+    """Each variant's predictions, by variant name; evaluate them at any beta with ``p_one``."""
+    return run_model(
+        problems, variants, cache_dir=cache_dir, n_jobs=n_jobs, scheduler=scheduler
+    ).predictions
+
+
+SOLUTION_COLUMNS = (
+    "problem",
+    "variant",
+    "solution",
+    "hands",
+    "s",
+    "f",
+    "effort",
+    "cost",
+    "survived",
+    "stable",
+    "recoverable_falls",
+    "fall_times",
+    "reason",
+    "plan",
+)
+PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
+
+
+def solution_rows(run: ModelRun) -> list[dict[str, object]]:
+    """One row per problem x variant x solution (discarded ones included, with the reason).
+
+    ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion.
+    """
+    rows: list[dict[str, object]] = []
+    f_cost = FullCost()
+    for v in run.variants:
+        mode = mode_of(v)
+        for i in run.problems:
+            for j, o in enumerate(run.outcomes[i][v.plan_set.which, mode]):
+                rows.append(
+                    {
+                        "problem": i,
+                        "variant": v.name,
+                        "solution": j,
+                        "hands": len(o.plan.hands),
+                        "s": o.plan.makespan,
+                        "f": f_cost(o),
+                        "effort": "" if o.effort is None else f"{o.effort:.6g}",
+                        "cost": f"{v.cost(o):.6g}" if o.survived else "",
+                        "survived": o.survived,
+                        "stable": "" if mode.engine == "none" else o.survived,
+                        "recoverable_falls": o.recoverable_falls,
+                        "fall_times": " ".join(map(str, o.falls)),
+                        "reason": o.reason or "",
+                        "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
+                    }
+                )
+    return rows
+
+
+def prediction_rows(
+    predictions: dict[str, VariantPredictions], betas: Sequence[float]
+) -> list[dict[str, object]]:
+    rows: list[dict[str, object]] = []
+    b = np.asarray(betas, dtype=float)
+    for vp in predictions.values():
+        p = vp.p_one(b)
+        n_one, n_two = vp.n_one_hand(), vp.n_two_hand()
+        for j, problem in enumerate(vp.problems):
+            for k, beta in enumerate(b):
+                rows.append(
+                    {
+                        "problem": problem,
+                        "variant": vp.variant,
+                        "beta": f"{beta:g}",
+                        "p_one_hand": f"{p[k, j]:.6f}",
+                        "n_one_hand": int(n_one[j]),
+                        "n_two_hand": int(n_two[j]),
+                    }
+                )
+    return rows
+
+
+def write_csv(path: Path | str, columns: Sequence[str], rows: Iterable[dict[str, object]]) -> Path:
+    """Write atomically (temporary file in the same directory, then rename)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(fd, "w", newline="") as f:
+            writer = csv.DictWriter(f, fieldnames=list(columns))
+            writer.writeheader()
+            writer.writerows(rows)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
