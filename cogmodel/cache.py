@@ -24,13 +24,14 @@ import importlib
 import math
 import os
 import pickle
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, TypeVar
 
 import numpy as np
+
+from cogmodel.fileio import atomic_write
 
 #: Bump when the entry file layout or the canonical serialisation changes.
 FORMAT_VERSION = 1
@@ -158,16 +159,7 @@ class Cache:
                 hashlib.sha256(payload).hexdigest().encode(),
             ]
         )
-        target = self.path(key)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".tmp-", suffix=".pkl")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(header + b"\n" + payload)
-            os.replace(tmp, target)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        atomic_write(self.path(key), header + b"\n" + payload)
 
     def get_or_compute(self, kind: str, inputs: Any, compute: Callable[[], T], code: str = "") -> T:
         """The cached value for (kind, inputs, code), computing and storing it when needed."""

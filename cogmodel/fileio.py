@@ -11,8 +11,10 @@ import io
 import os
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from matplotlib.figure import Figure
+if TYPE_CHECKING:  # matplotlib is slow to import; only figures need it
+    from matplotlib.figure import Figure
 
 
 def atomic_write(path: str | Path, data: bytes | str) -> Path:

@@ -57,11 +57,11 @@ def test_hit_after_miss(tmp_path: Path) -> None:
     assert (cache.stats.hits, cache.stats.misses, cache.stats.bad) == (1, 1, 0)
     # a fresh Cache object (another process) reads the same entry
     assert Cache(tmp_path).get_or_compute("k", scene(0.0), compute)["calls"] == 1
-    assert not list(tmp_path.rglob(".tmp-*"))
+    assert not list(tmp_path.rglob("*.tmp"))
 
 
 def _entry(cache: Cache) -> Path:
-    (path,) = [p for p in cache.root.rglob("*.pkl") if not p.name.startswith(".tmp-")]
+    (path,) = list(cache.root.rglob("*.pkl"))
     return path
 
 

@@ -12,8 +12,7 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 from __future__ import annotations
 
 import csv
-import os
-import tempfile
+import io
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,6 +22,7 @@ import numpy as np
 
 from cogmodel.cache import Cache, code_fingerprint
 from cogmodel.errors import CogmodelError
+from cogmodel.fileio import atomic_write
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
 from cogmodel.model.costs import FullCost
 from cogmodel.model.outcome import PlanOutcome
@@ -265,17 +265,9 @@ def prediction_rows(
 
 
 def write_csv(path: Path | str, columns: Sequence[str], rows: Iterable[dict[str, object]]) -> Path:
-    """Write atomically (temporary file in the same directory, then rename)."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as f:
-            writer = csv.DictWriter(f, fieldnames=list(columns))
-            writer.writeheader()
-            writer.writerows(rows)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    """Write atomically (see :func:`cogmodel.fileio.atomic_write`): never a half-written table."""
+    buf = io.StringIO(newline="")
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return atomic_write(path, buf.getvalue())
