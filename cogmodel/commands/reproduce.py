@@ -13,6 +13,7 @@ import shlex
 import time
 from pathlib import Path
 
+from cogmodel.fileio import display_path
 from cogmodel.fitting import DEFAULT_COMPARISONS, METHODS, Analysis, analyse
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
 from cogmodel.model.predict import (
@@ -38,12 +39,6 @@ def _positive(text: str) -> int:
     if value < 1:
         raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
     return value
-
-
-def shown(path: str | Path) -> str:
-    """A path as the report shows it: relative to the repository when inside it (portable)."""
-    p = Path(path).resolve()
-    return str(p.relative_to(_REPO)) if p.is_relative_to(_REPO) else str(path)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -97,8 +92,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def command_line(args: argparse.Namespace) -> str:
     """The run's settings as a command (for the report; no paths it was not given)."""
-    parts = ["cogmodel", "reproduce", "--problems", shown(args.problems)]
-    parts += ["--data", shown(args.data)]
+    parts = ["cogmodel", "reproduce", "--problems", display_path(args.problems)]
+    parts += ["--data", display_path(args.data)]
     parts += ["--seed", str(args.seed), "--samples", str(args.samples)]
     if args.variants:
         parts += ["--variants", *args.variants]
@@ -172,7 +167,7 @@ def run(args: argparse.Namespace) -> int:
         title=f"Model comparison: {Path(args.problems).stem} problems, {Path(args.data).stem} data",
         provenance={
             "command": f"`{command_line(args)}`",
-            "problems": f"{len(problems)} of `{shown(args.problems)}`",
+            "problems": f"{len(problems)} of `{display_path(args.problems)}`",
             "variants": ", ".join(f"`{v.name}`" for v in variants),
         },
         notes=run_notes(model, analysis),

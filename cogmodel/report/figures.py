@@ -1,7 +1,7 @@
 """Report figures: per-problem bars (like the paper's Fig. 2) and a variants x experiments scatter.
 
 matplotlib's object API (no pyplot state, nothing shown). Figures are returned, not saved:
-:func:`cogmodel.report.report.save_figure` writes them with fixed metadata, so the same run gives
+:func:`cogmodel.fileio.save_figure` writes them with fixed metadata, so the same run gives
 the same bytes.
 """
 

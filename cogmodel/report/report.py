@@ -2,16 +2,13 @@
 
 Every number comes from an :class:`~cogmodel.fitting.Analysis`; nothing is typed in. Output is
 deterministic (fixed float formats, no timestamps, PNGs without software metadata) and every file
-is written atomically (temporary file in the same folder, then rename), so a crash never leaves a
-half-written report.
+is written atomically through :mod:`cogmodel.fileio`, so a crash never leaves a half-written
+report.
 """
 
 from __future__ import annotations
 
-import io
 import math
-import os
-import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -19,6 +16,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from cogmodel.fileio import atomic_write, save_figure
 from cogmodel.fitting import EPS, Analysis
 from cogmodel.fitting.fit import BETA_GRID, BETA_MAX
 from cogmodel.report.figures import problem_bars, scatter_grid
@@ -34,27 +32,6 @@ FITTED_CSV = "fitted.csv"
 PROBLEMS_PNG = "fig_problems.png"
 SCATTER_PNG = "fig_scatter.png"
 PLANS_PNG = "fig_plans.png"
-
-
-def atomic_write(path: Path, data: bytes | str) -> Path:
-    """Write ``data`` to ``path`` via a temporary file in the same folder and a rename."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data.encode() if isinstance(data, str) else data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
-def save_figure(fig: Figure, path: Path, dpi: int = 110) -> Path:
-    """PNG without the software/date metadata, so that the same figure gives the same bytes."""
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    return atomic_write(path, buf.getvalue())
 
 
 def write_csv(df: pd.DataFrame, path: Path) -> Path:

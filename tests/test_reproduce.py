@@ -1,0 +1,207 @@
+"""`cogmodel reproduce` end to end on a small generated experiment, and its input checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from cogmodel.cli import main
+from cogmodel.fitting import FIT_COLUMNS
+
+PROBLEMS = """
+format = 1
+name = "tiny"
+description = "two-block moves between stacks of three upright blocks"
+
+[table]
+spots = [-0.0791, 0.0000, 0.0791]
+x_min = -0.30
+x_max = 0.30
+friction = 0.5
+
+[blocks.R]
+colour = "red"
+size = [0.10, 0.05, 0.05]
+mass = 0.05
+
+[blocks.Y]
+colour = "yellow"
+size = [0.10, 0.05, 0.05]
+mass = 0.05
+
+[blocks.B]
+colour = "blue"
+size = [0.10, 0.05, 0.05]
+mass = 0.05
+
+[[configurations]]
+id = 0
+poses.R = { x = -0.0791, z = 0.0500, angle_deg = 0.0 }
+poses.Y = { x = 0.0000, z = 0.0500, angle_deg = 0.0 }
+poses.B = { x = 0.0791, z = 0.0500, angle_deg = 0.0 }
+
+[[configurations]]
+id = 1
+poses.R = { x = 0.0000, z = 0.1500, angle_deg = 0.0 }
+poses.Y = { x = 0.0000, z = 0.0500, angle_deg = 0.0 }
+poses.B = { x = 0.0791, z = 0.0500, angle_deg = 0.0 }
+
+[[configurations]]
+id = 2
+poses.R = { x = -0.0791, z = 0.0500, angle_deg = 0.0 }
+poses.Y = { x = 0.0000, z = 0.0500, angle_deg = 0.0 }
+poses.B = { x = 0.0000, z = 0.1500, angle_deg = 0.0 }
+
+[[configurations]]
+id = 3
+poses.R = { x = 0.0000, z = 0.1500, angle_deg = 0.0 }
+poses.Y = { x = 0.0000, z = 0.0500, angle_deg = 0.0 }
+poses.B = { x = 0.0000, z = 0.2500, angle_deg = 0.0 }
+
+[[configurations]]
+id = 4
+poses.R = { x = 0.0000, z = 0.1500, angle_deg = 0.0 }
+poses.Y = { x = 0.0000, z = 0.0500, angle_deg = 0.0 }
+poses.B = { x = -0.0791, z = 0.0500, angle_deg = 0.0 }
+
+[[problems]]
+id = 1
+initial = 1
+target = 2
+
+[[problems]]
+id = 2
+initial = 2
+target = 1
+
+[[problems]]
+id = 3
+initial = 0
+target = 3
+
+[[problems]]
+id = 4
+initial = 3
+target = 0
+
+[[problems]]
+id = 5
+initial = 0
+target = 4
+
+[[problems]]
+id = 6
+initial = 4
+target = 0
+"""
+
+#: The variant without geometry whose solution sets stay small (the full set runs to thousands).
+VARIANTS = ["symbolic-efficient"]
+
+
+def participant_data() -> pd.DataFrame:
+    """A lab experiment (0/1 per person) and an online one (ratings), one row per response."""
+    rng = np.random.default_rng(0)
+    share = {1: 0.8, 2: 0.3, 3: 0.6, 4: 0.2, 5: 0.5, 6: 0.9}
+    rows = []
+    for person in range(6):
+        for problem, p in share.items():
+            rows.append((f"L{person}", problem, "lab", "binomial", int(rng.random() < p)))
+    for person in range(5):
+        for problem, p in share.items():
+            rating = float(np.clip(p + rng.normal(0, 0.15), 0, 1))
+            rows.append((f"W{person}", problem, "online", "rating", round(rating, 3)))
+    return pd.DataFrame(rows, columns=["participant", "problem", "experiment", "kind", "response"])
+
+
+@pytest.fixture
+def experiment(tmp_path):
+    problems = tmp_path / "tiny.toml"
+    problems.write_text(PROBLEMS)
+    data = tmp_path / "tiny.csv"
+    participant_data().to_csv(data, index=False)
+    return problems, data, tmp_path
+
+
+def reproduce(problems, data, out, cache, *extra: str) -> int:
+    return main(
+        [
+            "reproduce",
+            "--problems",
+            str(problems),
+            "--data",
+            str(data),
+            "--out",
+            str(out),
+            "--cache-dir",
+            str(cache),
+            "--samples",
+            "200",
+            "--variants",
+            *VARIANTS,
+            "--no-progress",
+            *extra,
+        ]
+    )
+
+
+def test_new_experiment_end_to_end(experiment):
+    problems, data, tmp = experiment
+    out_a, out_b, out_c = tmp / "a", tmp / "b", tmp / "c"
+    assert reproduce(problems, data, out_a, tmp / "cache", "--seed", "3") == 0
+    fits = pd.read_csv(out_a / "fits.csv")
+    assert list(fits.columns) == list(FIT_COLUMNS)
+    assert sorted(zip(fits["variant"], fits["experiment"], strict=True)) == sorted(
+        (v, e) for v in VARIANTS for e in ("lab", "online")
+    )
+    assert set(fits["likelihood"]) == {"binomial", "beta"}
+    assert (fits["n_problems"] == 6).all()
+    comparisons = pd.read_csv(out_a / "comparisons.csv")
+    assert list(comparisons.columns) == [
+        "experiment",
+        "variant_a",
+        "variant_b",
+        "r_diff",
+        "ci_low",
+        "ci_high",
+        "p_value",
+    ]
+    predictions = pd.read_csv(out_a / "predictions.csv")
+    assert set(predictions["variant"]) == set(VARIANTS)
+    assert set(predictions["problem"]) == {1, 2, 3, 4, 5, 6}
+    report = (out_a / "report.md").read_text()
+    assert "participants resampled" in report
+    for _, row in fits.iterrows():  # the report prints the run's numbers
+        assert f"{row['r']:.3f} [{row['r_ci_low']:.3f}, {row['r_ci_high']:.3f}]" in report
+    for name in ("fig_problems.png", "fig_scatter.png"):
+        assert (out_a / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # same seed: the same bytes (predictions now come from the cache); other seed: other CIs
+    assert reproduce(problems, data, out_b, tmp / "cache", "--seed", "3") == 0
+    for path in sorted(out_a.iterdir()):
+        assert path.read_bytes() == (out_b / path.name).read_bytes(), path.name
+    assert reproduce(problems, data, out_c, tmp / "cache", "--seed", "4") == 0
+    other = pd.read_csv(out_c / "fits.csv")
+    assert np.allclose(other["r"], fits["r"])
+    assert not np.allclose(other["r_ci_low"], fits["r_ci_low"], equal_nan=True)
+
+
+@pytest.mark.parametrize(
+    ("mutate", "message"),
+    [
+        (lambda d: d.assign(problem=d["problem"].replace(4, 9)), "problem(s) [9]"),
+        (lambda d: d.drop(columns=["kind"]), "missing column(s) kind"),
+        (lambda d: d.assign(response=d["response"] * 3), "outside [0, 1]"),
+    ],
+)
+def test_bad_data_is_a_clear_error_before_computing(experiment, capsys, mutate, message):
+    problems, data, tmp = experiment
+    bad = tmp / "bad.csv"
+    mutate(pd.read_csv(data)).to_csv(bad, index=False)
+    code = reproduce(problems, bad, tmp / "out", tmp / "cache")
+    err = capsys.readouterr().err
+    assert code == 2
+    assert message in err and str(bad) in err
+    assert "Traceback" not in err
+    assert not (tmp / "out").exists()  # nothing computed, nothing written
+    assert not (tmp / "cache").exists()
