@@ -97,11 +97,43 @@ def _cached(arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], .
         for g in goals:
             res = _solve(arm, position, g, np.array(seed))
             if res.ok:
-                return res
+                return _nearest_equivalent(arm, res, np.array(seeds[0]))
             if best is None or res.position_error < best.position_error:
                 best = res
     assert best is not None
     return best
+
+
+def _nearest_equivalent(arm: str, res: IKResult, seed: np.ndarray) -> IKResult:
+    """Of the joint vectors that give the same grasp, the one nearest to ``seed``.
+
+    The wrist (elbow roll, wrist pitch, wrist roll) is a roll-pitch-roll chain whose axes meet
+    at the wrist, so (r1, p, r2) and (r1 + pi, -p, r2 + pi) place the hand identically; and a
+    half turn of the wrist roll swaps the two alike fingers. Picking the nearest avoids wrist
+    flips that no motion could follow.
+    """
+    rob = robot()
+    dofs = rob.arm_dofs(arm)
+    lo, hi = rob.lower[dofs], rob.upper[dofs]
+    q = np.array(res.q)
+
+    def distance(c: np.ndarray) -> float:
+        # Passing the wrist singularity (pitch 0) twists the hand out of the image plane.
+        return float(np.max(np.abs(c - seed))) + (1.0 if c[4] * seed[4] < 0 else 0.0)
+
+    best, best_d = q, distance(q)
+    for flip in (0, 1):
+        for k1 in (-1, 0, 1):
+            for k2 in (-2, -1, 0, 1, 2):
+                c = q.copy()
+                c[3] += (flip + 2 * k1) * np.pi
+                c[4] = -c[4] if flip else c[4]
+                c[5] += (flip + k2) * np.pi
+                if np.all(c >= lo) and np.all(c <= hi):
+                    d = distance(c)
+                    if d < best_d:
+                        best, best_d = c, d
+    return IKResult(tuple(float(v) for v in best), res.ok, res.position_error, res.rotation_error)
 
 
 def _seeds(arm: str) -> tuple[tuple[float, ...], ...]:

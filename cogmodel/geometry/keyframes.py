@@ -236,14 +236,16 @@ def release_keyframe(
     seed: np.ndarray,
     clearance: float,
     gap: float,
+    in_flight: frozenset[str] = frozenset(),
 ) -> Keyframe:
     """The keyframe of Place/Fix: where the held blocks go and the hand pose that puts them there.
 
     ``scene`` holds the held blocks at the hand's current pose; ``gap`` is the free space kept
-    around a block placed on the table.
+    around a block placed on the table; ``in_flight``: blocks the other hand is moving at the
+    same time (their current poses are about to change, so they block nothing).
     """
     obj = scene.block(move.obj)
-    held = set(grasp.names)
+    held = set(grasp.names) | in_flight
     others = [b for b in scene.blocks if b.name not in held]
     tol = scene.tolerances
     if move.kind == "fix":

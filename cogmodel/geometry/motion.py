@@ -165,8 +165,14 @@ def advance(
             else:
                 grasp = state.grasp(m.hand)
                 assert grasp is not None
+                in_flight = frozenset(
+                    n
+                    for other in moves
+                    if other.hand != m.hand and other.kind != "grasp"
+                    for n in state.grasp(other.hand).names
+                )
                 kf = release_keyframe(
-                    m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap
+                    m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap, in_flight
                 )
                 scene = scene.with_poses(dict(kf.placed))
             keyframes[m.hand] = kf

@@ -27,7 +27,7 @@ the approach direction (palm -> fingertips), its y axis the closing axis.
 
 Dimensions and masses (human-like, documented for the effort figures): upper arm 0.34 m, 2.0 kg;
 forearm 0.34 m, 1.3 kg; hand (wrist -> palm) 0.06 m, 0.4 kg; fingers 0.085 m, 0.05 kg each; the
-torso is fixed and does not move. Velocity limit 3 rad/s for every arm joint, 0.2 m/s for fingers.
+torso is fixed and does not move. Velocity limit 5 rad/s for every arm joint, 0.2 m/s for fingers.
 """
 
 from __future__ import annotations
@@ -53,11 +53,11 @@ ARM_LIMITS: tuple[tuple[float, float], ...] = (
     (-1.7, 1.7),
     (-1.5, 2.0),
     (-2.6, 2.6),
-    (-2.6, 2.6),
+    (-3.1, 3.1),
     (-2.4, 2.4),
-    (-3.0, 3.0),
+    (-3.1, 3.1),
 )
-ARM_VELOCITY = 3.0  # rad/s
+ARM_VELOCITY = 5.0  # rad/s
 FINGER_OPEN = 0.04  # m, each finger's travel from the closing axis
 FINGER_VELOCITY = 0.2  # m/s
 
@@ -214,6 +214,18 @@ class Robot:
         self.set(q)
         t = self.ee[arm].getWorldTransform()
         return t.rotation() @ (self.ee_offset + _EE_ROTATION @ local) + t.translation()
+
+    def arm_points(self, q: np.ndarray, arm: str) -> np.ndarray:
+        """World positions (5, 3) of shoulder, elbow, wrist, palm and grasp centre (drawings)."""
+        self.set(q)
+        elbow = self.skeleton.getBodyNode(f"{arm}_elbow_flex_link").getWorldTransform()
+        shoulder = self.skeleton.getBodyNode(f"{arm}_shoulder_yaw_link").getWorldTransform()
+        wrist = self.ee[arm].getWorldTransform()
+        palm = wrist.rotation() @ self.palm_offset + wrist.translation()
+        grasp = wrist.rotation() @ self.ee_offset + wrist.translation()
+        return np.array(
+            [shoulder.translation(), elbow.translation(), wrist.translation(), palm, grasp]
+        )
 
     def jacobian(self, q: np.ndarray, arm: str) -> tuple[np.ndarray, np.ndarray]:
         """Angular (3 x 6) and linear (3 x 6) world Jacobians of the grasp centre w.r.t. the arm.

@@ -44,7 +44,7 @@ from cogmodel.scene import Block, Pose
 
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
-_PLANAR_WEIGHT = 10.0
+_PLANAR_WEIGHT = 1.0
 
 
 @dataclass(frozen=True)
@@ -53,7 +53,7 @@ class TrajectorySettings:
 
     steps: int = 20
     duration: float = 1.0
-    waypoint_steps: int = 4
+    waypoint_steps: int = 3
     clearance: float = 0.005
     separation: float = 0.08
     tolerance: float = 1e-3
@@ -136,7 +136,7 @@ class _Program:
             cp.sum_squares(acc)
             + cp.sum_squares(Q[1] - Q[0])
             + cp.sum_squares(Q[T] - Q[T - 1])
-            + _PLANAR_WEIGHT * settings.dt**2 * planar
+            + _PLANAR_WEIGHT * planar
         )
         vmax = robot().velocity[robot().arm_dofs("handL")]
         vstep = np.tile(vmax, n_arms) * settings.dt
@@ -449,8 +449,11 @@ def _initial(spec: SegmentSpec, obstacles) -> np.ndarray:
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
         via = Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)
-        res = solve_ik(am.arm, *hand_goal(via), seed=knots.get(k, start))
-        if res.ok:
+        # Seeded halfway between the waypoints' joints; a solution on another IK branch would
+        # make the guess swing its wrist, so it is kept only if it stays near that seed.
+        mid = (knots.get(k, start) + knots.get(T - k, goal)) / 2
+        res = solve_ik(am.arm, *hand_goal(via), seed=mid)
+        if res.ok and np.max(np.abs(np.array(res.q) - mid)) < 0.6:
             knots[T // 2] = np.array(res.q)
         ts = sorted(knots)
         for j in range(6):
