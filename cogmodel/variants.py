@@ -11,6 +11,7 @@ A variant is a composition of a :class:`PlanSet`, a :class:`Physics`, a cost
 
 from cogmodel.model.choice import MeanRule, SolutionCosts, SumRule, VariantPredictions
 from cogmodel.model.costs import EFFORT_UNIT, Effort, FullCost, Makespan
+from cogmodel.model.predict import ModelRun, predict, run_model
 from cogmodel.model.variants import (
     EFFORT,
     EFFORT_EFFICIENT,
@@ -46,11 +47,14 @@ __all__ = [
     "FullCost",
     "Makespan",
     "MeanRule",
+    "ModelRun",
     "Physics",
     "PlanSet",
     "SolutionCosts",
     "SumRule",
     "Variant",
     "VariantPredictions",
+    "predict",
     "preset",
+    "run_model",
 ]

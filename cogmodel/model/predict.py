@@ -161,6 +161,10 @@ def run_model(
     return ModelRun(ids, tuple(variants), outcomes, predictions, searches)
 
 
+#: How long to wait for a Dask scheduler before giving up with a clear error.
+DASK_CONNECT_TIMEOUT = "10s"
+
+
 def _on_dask(address: str, jobs: Iterable) -> list:
     try:
         from dask.distributed import Client
@@ -169,7 +173,7 @@ def _on_dask(address: str, jobs: Iterable) -> list:
             "--scheduler needs dask distributed: pip install 'cogmodel[dask]'"
         ) from exc
     try:
-        client = Client(address, timeout="10s")
+        client = Client(address, timeout=DASK_CONNECT_TIMEOUT)
     except OSError as exc:
         raise CogmodelError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
     with client, joblib.parallel_config(backend="dask"):

@@ -1,0 +1,106 @@
+"""Physics along plans on the paper's problems: the three facts the full model must show.
+
+Real planner, geometry and DART. One run over problems 7, 8 and 34 (efficient plans) is shared
+by the tests of this module.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from cogmodel.model.predict import ModelRun, run_model
+from cogmodel.model.rollout import rest_of_plan_fails
+from cogmodel.scene import Pose, ProblemSet, load_problems
+from cogmodel.variants import FULL_EFFICIENT, SYMBOLIC_EFFICIENT
+
+FACT_PROBLEMS = (7, 8, 34)
+
+
+@pytest.fixture(scope="module")
+def problem_set() -> ProblemSet:
+    return load_problems()
+
+
+@pytest.fixture(scope="module")
+def run(problem_set: ProblemSet, tmp_path_factory: pytest.TempPathFactory) -> ModelRun:
+    cache = tmp_path_factory.mktemp("cache")
+    problems = [problem_set.problem(i) for i in FACT_PROBLEMS]
+    return run_model(problems, [SYMBOLIC_EFFICIENT, FULL_EFFICIENT], cache_dir=cache, n_jobs=2)
+
+
+def outcomes(run: ModelRun, problem: int, variant=FULL_EFFICIENT):
+    from cogmodel.model.predict import mode_of
+
+    return run.outcomes[problem][variant.plan_set.which, mode_of(variant)]
+
+
+def test_problem_7_no_one_hand_plan_survives(run: ModelRun) -> None:
+    symbolic = outcomes(run, 7, SYMBOLIC_EFFICIENT)
+    assert any(o.plan.one_hand for o in symbolic)  # the planner finds them ...
+    full = outcomes(run, 7)
+    one_hand = [o for o in full if o.plan.one_hand]
+    assert one_hand and not any(o.survived for o in one_hand)  # ... physics rules them out
+    assert all("fell" in (o.reason or "") for o in one_hand)
+    assert any(o.survived for o in full if not o.plan.one_hand)
+    p = run.predictions["full-efficient"].p_one([0.5, 1.0, 4.0])[:, 0]
+    assert list(p) == [0.0, 0.0, 0.0]
+    assert run.predictions["symbolic-efficient"].p_one(1.0)[0, 0] > 0
+
+
+def _first_grasp(o) -> str:
+    return o.plan.steps[0].move.obj
+
+
+def test_problem_34_lifting_red_first_lets_yellow_fall(run: ModelRun) -> None:
+    red_first = [o for o in outcomes(run, 34) if o.plan.one_hand and _first_grasp(o) == "R"]
+    assert red_first
+    for o in red_first:
+        assert o.falls or "fell" in (o.reason or "")
+
+
+def test_problem_8_recoverable_fall(run: ModelRun) -> None:
+    full = outcomes(run, 8)
+    recovered = [o for o in full if o.survived and o.falls]
+    assert recovered, [(o.reason, o.falls) for o in full]
+    # the fall costs 0.5 in f, and the symbolic variants ignore it
+    vp = run.predictions["full-efficient"]
+    (sol,) = [s for s in vp.solutions if s.problem == 8]
+    for o in recovered:
+        assert o.plan.makespan + 0.5 * (o.plan.multi_block_moves + len(o.falls)) in sol.cost
+    assert not any(o.falls for o in outcomes(run, 8, SYMBOLIC_EFFICIENT))
+
+
+def test_rest_of_plan_fails(run: ModelRun, problem_set: ProblemSet) -> None:
+    problem = problem_set.problem(8)
+    o = next(o for o in outcomes(run, 8) if o.survived and o.falls)
+    t = o.falls[0]
+    # From the initial scene (nothing fell) the rest of this plan cannot start: the first moves
+    # were skipped. From the target scene it fails too: its blocks would be fixed already.
+    assert rest_of_plan_fails(problem, problem.target, o.plan, o.plan.makespan) is None
+    knocked = problem.target.with_poses({"Y": Pose(-0.2, 0.025, 1.5708)})
+    reason = rest_of_plan_fails(problem, knocked, o.plan, o.plan.makespan)
+    assert reason is not None and "Y" in reason
+    assert t < o.plan.makespan
+
+
+def test_geometry_reasons_are_recorded(run: ModelRun) -> None:
+    for i in FACT_PROBLEMS:
+        for o in outcomes(run, i):
+            assert o.survived == (o.reason is None)
+            assert (o.effort is not None) == o.survived
+
+
+def test_symbolic_variants_compute_no_geometry(
+    problem_set: ProblemSet, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    import cogmodel.model.rollout as rollout
+
+    def forbidden(*args, **kwargs):
+        raise AssertionError("geometry was computed for a symbolic variant")
+
+    monkeypatch.setattr(rollout, "advance", forbidden)
+    monkeypatch.setattr(rollout, "check_stability", forbidden)
+    run = run_model([problem_set.problem(8)], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path)
+    assert run.predictions["symbolic-efficient"].solutions[0].cost
