@@ -118,8 +118,7 @@ def _nearest_equivalent(arm: str, res: IKResult, seed: np.ndarray) -> IKResult:
     q = np.array(res.q)
 
     def distance(c: np.ndarray) -> float:
-        # Passing the wrist singularity (pitch 0) twists the hand out of the image plane.
-        return float(np.max(np.abs(c - seed))) + (1.0 if c[4] * seed[4] < 0 else 0.0)
+        return float(np.max(np.abs(c - seed)))
 
     best, best_d = q, distance(q)
     for flip in (0, 1):

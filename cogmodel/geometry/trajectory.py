@@ -4,8 +4,8 @@ For one timestamp, the moving arms' joint positions over ``T`` steps are the var
 iteration solves a quadratic program around the previous trajectory:
 
 * minimise the squared joint accelerations (the start and end repeated, KOMO's prefix, so the
-  motion starts and ends at rest), plus a penalty keeping each hand's closing axis along world y
-  (the grasp stays a front/back pinch, and the planar collision model stays valid);
+  motion starts and ends at rest), plus a penalty keeping a loaded hand's closing axis along
+  world y, so that held blocks stay in the image plane (checked: at most ``out_of_plane`` rad);
 * joint position and velocity limits; the start fixed; a trust region around the last iterate;
 * forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
   (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
@@ -303,7 +303,10 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
                         G[r, sl] = j[1]
                         h[r] = -c[1] + j[1] @ qa
                     r += 1
-            # Planarity: the closing axis y_h stays on world y; linearised via omega x y_h.
+            # Planarity of a loaded hand: the closing axis y_h stays on world y, so the held
+            # blocks stay in the image plane; linearised via d(y_h) = omega x y_h.
+            if not am.held:
+                continue
             y_h = ks.rot[:, 1]
             jw = -_skew(y_h) @ ks.ja  # d(y_h) = omega x y_h = -[y_h]x omega
             P[2 * a : 2 * a + 2, sl] = jw[[0, 2]]
@@ -373,7 +376,7 @@ def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
                     if -gap > worst:
                         worst, what = -gap, f"held block {block.name} hits {ob.name}"
             tilt = float(np.linalg.norm(np.cross(ks.rot[:, 1], [0.0, 1.0, 0.0])))
-            if tilt > st.out_of_plane and tilt > worst:
+            if am.held and tilt > st.out_of_plane and tilt > worst:
                 worst, what = tilt, f"{am.arm} turns out of the image plane"
         others = [a for a in ("handL", "handR") if a not in moving]
         for a in others:

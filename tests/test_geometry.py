@@ -1,0 +1,197 @@
+"""The geometric solver: reach, limits, grasp frames, collision avoidance, effort, infeasibility."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cogmodel.geometry import GeometrySettings, advance, execute, initial_state, robot, with_scene
+from cogmodel.geometry.frames import hand_goal
+from cogmodel.geometry.ik import solve_ik
+from cogmodel.geometry.keyframes import probes
+from cogmodel.geometry.robot import hand_rotation
+from cogmodel.scene import Block, Pose, Problem, Scene
+from cogmodel.symbolic.examples import figure3_problem, swap_problem
+from cogmodel.symbolic.plan import Move, Plan, Step
+
+ARMS = ("handL", "handR")
+
+
+def plan_of(problem: Problem, timestamps: list[list[Move]]) -> Plan:
+    steps = tuple(Step(t, m) for t, ms in enumerate(timestamps, start=1) for m in ms)
+    return Plan(problem.id, steps)
+
+
+def g(obj, hand):
+    return Move("grasp", obj, hand)
+
+
+def fix(obj, sup, hand):
+    return Move("fix", obj, hand, sup)
+
+
+def place(obj, sup, hand):
+    return Move("place", obj, hand, sup)
+
+
+@pytest.fixture(scope="module")
+def fig3_two():
+    p = figure3_problem()
+    plan = plan_of(
+        p, [[g("R", "handL"), g("Y", "handR")], [fix("Y", "B", "handR"), fix("R", "Y", "handL")]]
+    )
+    return p, plan, execute(plan, p)
+
+
+@pytest.fixture(scope="module")
+def swap_one():
+    p = swap_problem()
+    plan = plan_of(
+        p,
+        [
+            [g("R", "handR")],
+            [place("R", "table", "handR")],
+            [g("Y", "handR")],
+            [fix("Y", "table", "handR")],
+            [g("R", "handR")],
+            [fix("R", "table", "handR")],
+        ],
+    )
+    return p, plan, execute(plan, p)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_every_spot_and_tower_top_is_reachable_upright_lying_and_tilted(arm):
+    table = Scene("t", ()).table
+    for x in table.spots:
+        # a lying block on the table, an upright one, and the top block of a 3-block tower
+        for z in (0.025, 0.05, 0.25):
+            for phi in (0.0, 0.5, -0.5):
+                res = solve_ik(arm, np.array([x, 0.0, z]), hand_rotation(phi))
+                assert res.ok, (arm, x, z, phi, res.position_error)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_free_table_places_are_reachable_with_an_upright_hand(arm):
+    for x in np.linspace(-0.275, 0.275, 12):
+        res = solve_ik(arm, np.array([x, 0.0, 0.025]), hand_rotation(0.0))
+        assert res.ok, (arm, x)
+
+
+def test_ik_meets_its_goal_in_forward_kinematics():
+    rob = robot()
+    goal = np.array([0.07, 0.0, 0.12])
+    res = solve_ik("handL", goal, hand_rotation(0.4))
+    q = rob.home()
+    q[rob.arm_dofs("handL")] = res.q
+    p, rot = rob.hand_pose(q, "handL")
+    assert np.linalg.norm(p - goal) < 1e-4
+    # the closing axis is along world y (either sign: the fingers are alike)
+    assert abs(abs(rot[1, 1]) - 1.0) < 1e-3
+
+
+def test_plans_are_feasible_and_keep_joint_and_velocity_limits(fig3_two, swap_one):
+    rob = robot()
+    for _, _, motion in (fig3_two, swap_one):
+        assert motion.feasible, motion.reason
+        q = motion.trajectory
+        assert np.all(q >= rob.lower - 1e-6) and np.all(q <= rob.upper + 1e-6)
+        dt = GeometrySettings().trajectory.dt
+        speed = np.abs(np.diff(q, axis=0)) / dt
+        assert np.all(speed <= rob.velocity + 1e-4)
+
+
+def test_hand_is_at_the_grasp_frame_when_grasping(swap_one):
+    problem, plan, _ = swap_one
+    state = initial_state(problem)
+    out = advance(state, plan.at(1), problem)
+    assert out.feasible
+    q = np.array(out.state.q)
+    p, _ = robot().hand_pose(q, "handR")
+    grasp = out.state.grasp("handR")
+    assert grasp is not None and grasp.obj == "R"
+    # the grasp centre lies on the block's long axis, within 1 mm (the SCP tolerance)
+    block = problem.initial.block("R")
+    rel = dict(grasp.held)["R"]
+    assert abs(rel.x) < 1e-3 and abs(abs(rel.z) - 0.03) < 0.031
+    hand = out.state.hand("handR")
+    goal, _ = hand_goal(hand)
+    assert np.linalg.norm(p - goal) < 1e-3
+    assert abs(p[1]) < 1e-3 and abs(block.pose.x - p[0]) < 1e-3
+
+
+def test_effort_of_a_plan_exceeds_that_of_its_prefixes(swap_one):
+    problem, plan, motion = swap_one
+    assert motion.effort > 0 and motion.work > 0
+    for t in range(1, plan.makespan):
+        prefix = Plan(plan.problem, tuple(s for s in plan.steps if s.t <= t))
+        m = execute(prefix, problem)
+        assert m.feasible
+        assert m.effort < motion.effort
+        assert m.work < motion.work
+
+
+def test_configurations_follow_the_plan(fig3_two):
+    problem, _, motion = fig3_two
+    assert len(motion.configurations) == 2
+    assert motion.held == (frozenset({"R", "Y"}), frozenset())
+    final = motion.configurations[-1]
+    for b in problem.target.blocks:
+        got = final.block(b.name).pose
+        assert math.hypot(got.x - b.pose.x, got.z - b.pose.z) < 1e-6
+
+
+def test_a_hand_is_routed_around_a_block_in_its_way():
+    # Carry a block from the left spot to the right spot over a tall tower in the middle.
+    h, w = 0.10, 0.05
+    blocks = (
+        Block("R", "red", Pose(-0.125, h / 2)),
+        Block("B", "blue", Pose(0.0, h / 2)),
+        Block("G", "green", Pose(0.0, 1.5 * h)),
+    )
+    start = Scene("s", blocks)
+    target = start.with_poses({"R": Pose(0.125, h / 2)}, id="t")
+    problem = Problem(9001, start, target)
+    plan = plan_of(problem, [[g("R", "handL")], [fix("R", "table", "handL")]])
+    motion = execute(plan, problem)
+    assert motion.feasible, motion.reason
+    tower = [start.block("B").corners(), start.block("G").corners()]
+    r = motion.blocks["R"]
+    for pose in r:
+        corners = start.block("R").moved(Pose(*pose)).corners()
+        for c in tower:
+            # separated along x or above the tower top (0.2 m) within 1 mm
+            apart = corners[:, 0].max() <= c[:, 0].min() + 1e-3 or corners[:, 0].min() >= (
+                c[:, 0].max() - 1e-3
+            )
+            assert apart or corners[:, 1].min() >= c[:, 1].max() - 1e-3
+    assert r[:, 1].max() > 0.2 + w / 2  # it went over the tower
+    palm_hits = []
+    for pose in motion.hands["handL"]:
+        palm = probes(Pose(*pose))[0][0]
+        palm_hits.append(abs(palm[0]) < w / 2 and palm[1] < 0.2)
+    assert not any(palm_hits)
+
+
+def test_unreachable_and_illegal_moves_are_infeasible_with_a_reason():
+    p = swap_problem()
+    far = Problem(
+        9002, p.initial, p.target.with_poses({"R": Pose(0.9, 0.05)}, id="far")
+    )  # a target out of reach
+    m = execute(plan_of(far, [[g("R", "handL")], [fix("R", "table", "handL")]]), far)
+    assert not m.feasible and m.failed_at == 2 and m.reason
+    # releasing what the hand does not hold
+    m = execute(plan_of(p, [[fix("R", "table", "handL")]]), p)
+    assert not m.feasible and "does not hold" in m.reason
+    assert m.failed_at == 1 and m.configurations == ()
+
+
+def test_with_scene_moves_free_blocks_but_not_held_ones(fig3_two):
+    problem, plan, _ = fig3_two
+    out = advance(initial_state(problem), plan.at(1), problem)
+    settled = out.state.scene.with_poses({"B": Pose(0.05, 0.025, math.pi / 2), "R": Pose(0, 0)})
+    state = with_scene(out.state, settled)
+    assert state.scene.block("B").pose == Pose(0.05, 0.025, math.pi / 2)
+    assert state.scene.block("R").pose == out.state.scene.block("R").pose
