@@ -1,7 +1,7 @@
 """Stage 2: symbolic plans: states, moves, search (enumeration, MCTS), schedules, solutions."""
 
 from cogmodel.symbolic.plan import HANDS, Move, Plan, Step
-from cogmodel.symbolic.schedule import canonical, mirrored, relabel, schedule
+from cogmodel.symbolic.schedule import Scheduler, canonical, linearize, mirrored, relabel, schedule
 from cogmodel.symbolic.search import (
     Budget,
     SearchStats,
@@ -12,6 +12,7 @@ from cogmodel.symbolic.search import (
     solve,
 )
 from cogmodel.symbolic.state import (
+    FIXED,
     PLAN_SETS,
     PlanningError,
     PlanSet,
@@ -27,6 +28,7 @@ from cogmodel.symbolic.state import (
 )
 
 __all__ = [
+    "FIXED",
     "HANDS",
     "PLAN_SETS",
     "Budget",
@@ -34,6 +36,7 @@ __all__ = [
     "Plan",
     "PlanSet",
     "PlanningError",
+    "Scheduler",
     "SearchStats",
     "SolutionSet",
     "State",
@@ -45,6 +48,7 @@ __all__ = [
     "enumerate_solutions",
     "is_goal",
     "legal_moves",
+    "linearize",
     "mcts_solutions",
     "mirrored",
     "relabel",

@@ -27,6 +27,7 @@ so every one-hand solution uses ``handL``. :func:`mirrored` (or :func:`relabel`)
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Iterable, Mapping
 
 from cogmodel.scene import TABLE
@@ -34,9 +35,9 @@ from cogmodel.symbolic.plan import Move, Plan, Step
 from cogmodel.symbolic.state import (
     Entry,
     PlanningError,
+    State,
     World,
     apply_unchecked,
-    load,
     occupies,
     why_not,
 )
@@ -50,24 +51,24 @@ def _frees(w: World, pre: Entry, z: int, later: Move) -> bool:
     return later.support != TABLE and later.support in pre[1]
 
 
-def schedule(w: World, moves: Iterable[Move]) -> Plan:
-    """Replay a move sequence from ``w.start`` and give it timestamps (raises if it does not
-    apply). The returned plan has concrete hands as in the sequence; see :func:`canonical`."""
-    state = w.start
-    done: list[tuple[Move, int, frozenset[str], dict[int, Entry], frozenset[str]]] = []
-    for move in moves:
-        reason = why_not(w, state, move)
-        if reason is not None:
-            raise PlanningError(f"{move} does not apply: {reason}")
+class Scheduler:
+    """Timestamps a growing move sequence one move at a time; ``push``/``pop`` follow a
+    depth-first search, so each solution's schedule costs one step per move."""
+
+    def __init__(self, w: World) -> None:
+        self.w = w
+        self._done: list[tuple[Move, int, frozenset[str], dict[int, Entry], frozenset[str]]] = []
+
+    def push(self, before: State, move: Move, after: State) -> int:
+        """Add a move (``carried`` filled in) taking ``before`` to ``after``; returns its t."""
+        w = self.w
         i = w.index[move.obj]
-        pre = {j: state[j] for j in [i, *load(w, state, i)]}
-        below = _below(w, state, i) if move.kind == "grasp" else frozenset()
-        after, move = apply_unchecked(w, state, move)
-        disturbed = {w.names[j] for j in range(len(state)) if state[j] != after[j]}
+        pre = {j: before[j] for j in [i, *(w.index[c] for c in move.carried)]}
+        below = _below(w, before, i) if move.kind == "grasp" else frozenset()
+        disturbed = {w.names[j] for j in range(len(before)) if before[j] != after[j]}
         blocks = frozenset((move.obj, *move.carried, *disturbed))
-        state = after
         t = 1
-        for m, t_i, blocks_i, pre_i, below_i in done:
+        for m, t_i, blocks_i, pre_i, below_i in self._done:
             shared = blocks & blocks_i
             if m.hand == move.hand:
                 t = max(t, t_i + 1)
@@ -82,11 +83,58 @@ def schedule(w: World, moves: Iterable[Move]) -> Plan:
                     t = max(t, t_i + 1)
             elif move.kind != "grasp" and _supports(w, move) & blocks_i:
                 t = max(t, t_i)
-        done.append((move, t, blocks, pre, below))
-    return _plan(w, [(t, m) for m, t, *_ in done])
+        self._done.append((move, t, blocks, pre, below))
+        return t
+
+    def pop(self) -> None:
+        self._done.pop()
+
+    def plan(self) -> Plan:
+        """The schedule so far, with concrete hands as in the sequence; see :func:`canonical`."""
+        return _plan(self.w, [(t, m) for m, t, *_ in self._done])
 
 
-def _below(w: World, state, i: int) -> frozenset[str]:
+def schedule(w: World, moves: Iterable[Move]) -> Plan:
+    """Replay a move sequence from ``w.start`` and give it timestamps (raises if it does not
+    apply). The returned plan has concrete hands as in the sequence; see :func:`canonical`."""
+    state = w.start
+    scheduler = Scheduler(w)
+    for move in moves:
+        reason = why_not(w, state, move)
+        if reason is not None:
+            raise PlanningError(f"{move} does not apply: {reason}")
+        after, full = apply_unchecked(w, state, move)
+        scheduler.push(state, full, after)
+        state = after
+    return scheduler.plan()
+
+
+def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
+    """A move order that executes the plan one move at a time from ``state`` (default: the
+    world's start): within a timestamp, the moves in an order in which each applies (an enabling
+    move first, e.g. Fix(Y, B) before Fix(R, Y) in Fig. 3B). Raises if there is none -- after a
+    fall, that is how a caller learns that the rest of a plan no longer applies."""
+    state = w.start if state is None else state
+    out: list[Move] = []
+    for t in sorted({s.t for s in plan.steps}):
+        for order in itertools.permutations(plan.at(t)):
+            trial, ok = state, True
+            for move in order:
+                if why_not(w, trial, move) is not None:
+                    ok = False
+                    break
+                trial = apply_unchecked(w, trial, move)[0]
+            if ok:
+                out.extend(order)
+                state = trial
+                break
+        else:
+            moves = ", ".join(str(m) for m in plan.at(t))
+            raise PlanningError(f"plan step t={t} ({moves}) does not apply in any order")
+    return out
+
+
+def _below(w: World, state: State, i: int) -> frozenset[str]:
     """The blocks block i rests on, transitively."""
     out: set[str] = set()
     todo = [i]

@@ -6,14 +6,18 @@ ended by exactly one place or fix of the same hand, and the goal holds nothing),
 raised by two moves at a time -- the same as raising it by one and checking the next parity too.
 Following the paper, the bound grows until a round brings no new unique solution (uniqueness as in
 :mod:`cogmodel.symbolic.schedule`). A longer sequence never yields a shorter one's schedule, so this
-stops at the first length past the shortest solutions at which no solution exists. A
+stops at the first length past the shortest solutions at which no solution exists. Such gaps are
+real (problem 11 has solutions of 4, 6, 10 and 12 moves, none of 8), so ``patience`` asks for that
+many quiet rounds in a row; 1 is the paper's rule and the default. A
 :class:`Budget` (search nodes, seconds, longest bound) guards the procedure: when it runs out the
 result says so (``complete=False``), gives the last bound that was searched completely, and keeps
 every solution found so far.
 
 Symmetry: hands are interchangeable, so the search opens hands in order (a sequence may grasp with
 ``hands[k]`` only after ``hands[k-1]`` has been used). Each mirror class of solutions still has a
-representative, and the plans are returned in canonical form (see ``schedule.canonical``).
+representative, and the plans are returned in canonical form (see ``schedule.canonical``). A
+state counts as repeated by :func:`~cogmodel.symbolic.state.symmetric_key`: up to a renaming of the
+hands and ignoring what is known of a resting block's exact pose.
 
 MCTS (UCT, as in the paper) grows a tree over move sequences; each iteration selects by UCB1,
 expands one move and finishes with a uniformly random roll-out (no repeated states, at most
@@ -34,7 +38,7 @@ from typing import Literal
 
 from cogmodel.scene import Problem
 from cogmodel.symbolic.plan import HANDS, Move, Plan
-from cogmodel.symbolic.schedule import canonical, schedule
+from cogmodel.symbolic.schedule import Scheduler, canonical, schedule
 from cogmodel.symbolic.state import (
     PLAN_SETS,
     PlanningError,
@@ -55,10 +59,11 @@ Method = Literal["enumerate", "mcts"]
 class Budget:
     """Limits of one search. ``nodes``: states expanded (enumeration, summed over bounds);
     ``seconds``: wall time; ``max_length``: the longest move sequence considered;
-    ``iterations``: MCTS iterations."""
+    ``iterations``: MCTS iterations. The node and iteration limits are the deterministic ones
+    (the same result on any machine); the time limit is a guard against running away."""
 
-    nodes: int = 2_000_000
-    seconds: float = 120.0
+    nodes: int = 300_000
+    seconds: float = 600.0
     max_length: int = 24
     iterations: int = 4000
 
@@ -118,16 +123,41 @@ def _canonical_plan(w: World, moves: list[Move]) -> Plan:
     return canonical(schedule(w, moves), w.hands)
 
 
+class _Graph:
+    """The successors of each state, computed once: the searches revisit states very often."""
+
+    def __init__(self, w: World, plan_set: PlanSet) -> None:
+        self.w, self.plan_set = w, plan_set
+        self._succ: dict[State, list[tuple[Move, State, State, int]]] = {}
+
+    def successors(self, state: State, opened: int) -> list[tuple[Move, State, State, int]]:
+        """(move, next state, its symmetric key, hands opened after it); grasps only by the first
+        ``opened`` hands (the symmetry reduction)."""
+        succ = self._succ.get(state)
+        if succ is None:
+            w = self.w
+            succ = []
+            for move in legal_moves(w, state, self.plan_set):
+                nxt, full = apply_unchecked(w, state, move)
+                succ.append((full, nxt, symmetric_key(nxt), w.hands.index(move.hand) + 2))
+            self._succ[state] = succ
+        return [s for s in succ if s[0].kind != "grasp" or s[3] <= opened + 1]
+
+
 def enumerate_solutions(
-    w: World, plan_set: PlanSet, budget: Budget
+    w: World, plan_set: PlanSet, budget: Budget, patience: int = 1
 ) -> tuple[list[Plan], SearchStats]:
-    """The paper's procedure: raise the length bound until no new unique solution appears."""
+    """The paper's procedure: raise the length bound until no new unique solution appears
+    (``patience`` rounds in a row without a new one; the paper's reading is 1)."""
     t0 = time.perf_counter()
+    graph = _Graph(w, plan_set)
     nodes = 0
     found: dict[tuple, Plan] = {}
     done_bound = 0
 
-    def dfs(state: State, path: set[State], moves: list[Move], opened: int, bound: int) -> None:
+    scheduler = Scheduler(w)
+
+    def dfs(state: State, path: set[State], opened: int, bound: int, depth: int) -> None:
         nonlocal nodes
         nodes += 1
         if nodes > budget.nodes:
@@ -135,25 +165,23 @@ def enumerate_solutions(
         if nodes % 2048 == 0 and time.perf_counter() - t0 > budget.seconds:
             raise _OutOfBudget(f"time budget of {budget.seconds:g} s exhausted")
         if is_goal(state):
-            plan = _canonical_plan(w, moves)
+            plan = canonical(scheduler.plan(), w.hands)
             found.setdefault(_key(plan), plan)
             return
-        if len(moves) >= bound:
+        if depth >= bound:
             return
-        for move in legal_moves(w, state, plan_set, opened):
-            nxt, full = apply_unchecked(w, state, move)
-            key = symmetric_key(nxt)
+        for move, nxt, key, opens in graph.successors(state, opened):
             if key in path:
                 continue
-            k = w.hands.index(move.hand)
             path.add(key)
-            moves.append(full)
-            dfs(nxt, path, moves, max(opened, k + 2), bound)
-            moves.pop()
+            scheduler.push(state, move, nxt)
+            dfs(nxt, path, max(opened, opens), bound, depth + 1)
+            scheduler.pop()
             path.discard(key)
 
     bound = 2
     previous = -1
+    quiet = 0
     message = ""
     complete = True
     try:
@@ -164,10 +192,11 @@ def enumerate_solutions(
                     f"length bound {budget.max_length} reached with new solutions still appearing"
                 )
                 break
-            dfs(w.start, {symmetric_key(w.start)}, [], 1, bound)
+            dfs(w.start, {symmetric_key(w.start)}, 1, bound, 0)
             done_bound = bound
-            if found and len(found) == previous:
-                message = f"no new unique solution at length {bound}"
+            quiet = quiet + 1 if found and len(found) == previous else 0
+            if quiet >= patience:
+                message = f"no new unique solution up to length {bound}"
                 break
             previous = len(found)
             bound += 2
@@ -182,9 +211,9 @@ def enumerate_solutions(
 
 
 class _Node:
-    __slots__ = ("children", "moves", "opened", "state", "untried", "value", "visits")
+    __slots__ = ("children", "opened", "state", "untried", "value", "visits")
 
-    def __init__(self, state: State, opened: int, untried: list[Move]) -> None:
+    def __init__(self, state: State, opened: int, untried: list) -> None:
         self.state = state
         self.opened = opened
         self.untried = untried
@@ -199,22 +228,20 @@ def mcts_solutions(
     """UCT search; returns every distinct solution met in the tree or in roll-outs."""
     rng = random.Random(seed)
     t0 = time.perf_counter()
+    graph = _Graph(w, plan_set)
     found: dict[tuple, Plan] = {}
     nodes = 0
 
-    def options(state: State, opened: int, path: set[State]) -> list[Move]:
-        out = []
-        for m in legal_moves(w, state, plan_set, opened):
-            if apply_unchecked(w, state, m)[0] not in path:
-                out.append(m)
-        return out
+    def options(state: State, opened: int, path: set[State]) -> list:
+        return [s for s in graph.successors(state, opened) if s[2] not in path]
 
     def reward(moves: list[Move]) -> float:
         plan = _canonical_plan(w, moves)
         found.setdefault(_key(plan), plan)
         return 1.0 / plan.makespan + 1e-3 / len(moves)
 
-    root = _Node(w.start, 1, options(w.start, 1, {w.start}))
+    start_key = symmetric_key(w.start)
+    root = _Node(w.start, 1, options(w.start, 1, {start_key}))
     iterations = 0
     message = f"{budget.iterations} iterations"
     if is_goal(w.start):
@@ -224,34 +251,31 @@ def mcts_solutions(
             message = f"time budget of {budget.seconds:g} s exhausted after {iterations} iterations"
             break
         iterations += 1
-        node, path, moves, trail = root, {w.start}, [], [root]
-        # Selection.
+        node, path, moves, trail = root, {start_key}, [], [root]
+        # Selection: descend by UCB1 while the node is fully expanded.
         while not node.untried and node.children and not is_goal(node.state):
             log_n = math.log(node.visits)
-            _, (move, node) = max(
-                enumerate(node.children),
+            move, node = max(
+                node.children,
                 key=lambda c: (
-                    c[1][1].value / c[1][1].visits
-                    + exploration * math.sqrt(log_n / c[1][1].visits)
-                    + 1e-9 * c[0]
+                    c[1].value / c[1].visits + exploration * math.sqrt(log_n / c[1].visits)
                 ),
             )
             moves.append(move)
-            path.add(node.state)
+            path.add(symmetric_key(node.state))
             trail.append(node)
-        # Expansion.
+        # Expansion: one untried move, chosen at random.
         if node.untried and not is_goal(node.state) and len(moves) < budget.max_length:
-            move = node.untried.pop(rng.randrange(len(node.untried)))
-            state, full = apply_unchecked(w, node.state, move)
-            opened = max(node.opened, w.hands.index(move.hand) + 2)
-            path.add(state)
+            move, state, key, opens = node.untried.pop(rng.randrange(len(node.untried)))
+            path.add(key)
+            opened = max(node.opened, opens)
             child = _Node(state, opened, [] if is_goal(state) else options(state, opened, path))
             nodes += 1
-            node.children.append((full, child))
-            moves.append(full)
+            node.children.append((move, child))
+            moves.append(move)
             node = child
             trail.append(node)
-        # Roll-out.
+        # Roll-out: uniformly random moves without repeated states.
         state, opened = node.state, node.opened
         r = 0.0
         while True:
@@ -263,11 +287,10 @@ def mcts_solutions(
             opts = options(state, opened, path)
             if not opts:
                 break
-            move = opts[rng.randrange(len(opts))]
-            state, full = apply_unchecked(w, state, move)
-            opened = max(opened, w.hands.index(move.hand) + 2)
-            path.add(state)
-            moves.append(full)
+            move, state, key, opens = opts[rng.randrange(len(opts))]
+            opened = max(opened, opens)
+            path.add(key)
+            moves.append(move)
         for n in trail:
             n.visits += 1
             n.value += r
@@ -284,6 +307,7 @@ def mcts_solutions(
 
 def shortest_length(w: World, plan_set: PlanSet = "all") -> tuple[int, list[Move]] | None:
     """Breadth-first search on plan length: the fewest moves to the goal and one such sequence."""
+    graph = _Graph(w, plan_set)
     parent: dict[State, tuple[State, Move] | None] = {w.start: None}
     queue = deque([w.start])
     while queue:
@@ -294,10 +318,9 @@ def shortest_length(w: World, plan_set: PlanSet = "all") -> tuple[int, list[Move
                 state, move = parent[state]
                 moves.append(move)
             return len(moves), moves[::-1]
-        for move in legal_moves(w, state, plan_set):
-            nxt, full = apply_unchecked(w, state, move)
+        for move, nxt, _, _ in graph.successors(state, len(w.hands)):
             if nxt not in parent:
-                parent[nxt] = (state, full)
+                parent[nxt] = (state, move)
                 queue.append(nxt)
     return None
 
@@ -310,13 +333,14 @@ def solve(
     hands: tuple[str, ...] = HANDS,
     seed: int = 0,
     budget: Budget = Budget(),
+    patience: int = 1,
 ) -> SolutionSet:
     """The solution set of a problem (cached in memory by the problem's content and settings)."""
     if plan_set not in PLAN_SETS:
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
     w = world(problem, tuple(hands))
     if method == "enumerate":
-        plans, stats = enumerate_solutions(w, plan_set, budget)
+        plans, stats = enumerate_solutions(w, plan_set, budget, patience)
     elif method == "mcts":
         plans, stats = mcts_solutions(w, plan_set, budget, seed)
     else:

@@ -267,9 +267,12 @@ def world(problem: Problem, hands: tuple[str, ...] = HANDS) -> World:
     return world_from_scene(problem.initial, problem.target, hands, problem=problem.id)
 
 
-def symmetric_key(state: State) -> State:
-    """The state up to a renaming of the hands (which hand holds which block does not matter)."""
-    return tuple(("h",) if e[0] == "h" else e for e in state)
+def symmetric_key(state: State) -> tuple:
+    """What the search counts as the same state: who rests on what, what is held and what is
+    fixed -- the paper's linked list of objects. Which hand holds which block does not matter
+    (hands are symmetric), nor how much is known of a resting block's pose (putting a block back
+    where it came from is a detour, not progress)."""
+    return tuple(e[:1] if e[0] == "h" else e[:2] for e in state)
 
 
 def is_goal(state: State) -> bool:

@@ -1,0 +1,272 @@
+"""The symbolic planner on hand-made problems: moves, schedules, uniqueness, search, errors."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from cogmodel.scene import Block, Pose, Problem, Scene
+from cogmodel.symbolic import (
+    FIXED,
+    Budget,
+    Move,
+    PlanningError,
+    applicable,
+    apply,
+    canonical,
+    linearize,
+    mirrored,
+    schedule,
+    shortest_length,
+    solve,
+    world,
+    world_from_scene,
+)
+from cogmodel.symbolic.examples import (
+    figure3_problem,
+    swap_problem,
+    tower_problem,
+    towers_scene,
+)
+
+L, R = "handL", "handR"
+
+
+def grasp(obj: str, hand: str) -> Move:
+    return Move("grasp", obj, hand)
+
+
+def place(obj: str, support: str, hand: str) -> Move:
+    return Move("place", obj, hand, support)
+
+
+def fix(obj: str, support: str, hand: str) -> Move:
+    return Move("fix", obj, hand, support)
+
+
+FIG3B = [grasp("R", L), grasp("Y", R), fix("Y", "B", R), fix("R", "Y", L)]
+
+
+def times(plan) -> list[tuple[int, str]]:
+    return [(s.t, str(s.move)) for s in plan.steps]
+
+
+def test_figure3b_two_hand_plan_has_makespan_2() -> None:
+    w = world(figure3_problem())
+    plan = schedule(w, FIG3B)
+    assert plan.makespan == 2
+    assert times(plan) == [
+        (1, "Grasp(R, handL)"),
+        (1, "Grasp(Y, handR)"),
+        (2, "Fix(R, Y, handL)"),
+        (2, "Fix(Y, B, handR)"),
+    ]
+    assert not plan.one_hand
+    # R was lifted off Y by the other hand at the same time: it does not ride along.
+    assert plan.multi_block_moves == 0
+    assert plan in solve(figure3_problem()).plans
+
+
+def test_one_hand_plan_gets_one_move_per_timestamp() -> None:
+    w = world(figure3_problem())
+    moves = [
+        grasp("R", R),
+        place("R", "table", R),
+        grasp("Y", R),
+        fix("Y", "B", R),
+        grasp("R", R),
+        fix("R", "Y", R),
+    ]
+    plan = schedule(w, moves)
+    assert [s.t for s in plan.steps] == [1, 2, 3, 4, 5, 6]
+    assert plan.one_hand and plan.hands == (R,)
+    # Canonical form uses the first hand; the mirror gives back the right hand.
+    assert canonical(plan, w.hands).hands == (L,)
+    assert mirrored(canonical(plan, w.hands)) == plan
+
+
+def test_fix_needs_the_support_fixed_first() -> None:
+    w = world(figure3_problem())
+    state, _ = apply(w, w.start, grasp("R", L))
+    assert not applicable(w, state, fix("R", "Y", L))  # Y is not final yet
+    with pytest.raises(PlanningError, match="target support Y is not fixed"):
+        apply(w, state, fix("R", "Y", L))
+
+
+def test_grasp_carries_the_blocks_on_top() -> None:
+    w = world(figure3_problem())
+    _, move = apply(w, w.start, grasp("Y", L))
+    assert move.carried == ("R",)
+    plan = schedule(w, [grasp("Y", L), fix("Y", "B", L), grasp("R", L), fix("R", "Y", L)])
+    assert plan.multi_block_moves == 1
+    assert plan.steps[1].move.carried == ("R",)  # the Fix that ends the transport
+
+
+def test_placing_onto_a_block_then_grasping_it_is_strictly_later() -> None:
+    """X placed onto B, then B grasped by the other hand: X rides along, so not simultaneous."""
+    w = world(figure3_problem())
+    plan = schedule(
+        w,
+        [
+            grasp("R", L),
+            place("R", "Y", L),
+            grasp("Y", R),
+            fix("Y", "B", R),
+            grasp("R", L),
+            fix("R", "Y", L),
+        ],
+    )
+    assert [s.t for s in plan.steps] == [1, 2, 3, 4, 5, 6]
+    assert plan.steps[2].move.carried == ("R",)
+
+
+def test_freed_place_is_taken_strictly_after_the_grasp() -> None:
+    """A block grasped off a support is still there at the end of its grasp: the other hand
+    cannot put a block in its place at the same time."""
+    initial = towers_scene("mid", {0.0: ["S", "X"], 0.125: ["Z"]})
+    target = Scene(
+        "goal",
+        (
+            Block("S", "grey", Pose(0.0, 0.05)),
+            Block("Z", "grey", Pose(0.0, 0.15)),
+            Block("X", "grey", Pose(-0.125, 0.05)),
+        ),
+    )
+    w = world_from_scene(initial, target, held={R: "Z"})
+    plan = schedule(w, [grasp("X", L), fix("Z", "S", R), fix("X", "table", L)])
+    assert times(plan) == [
+        (1, "Grasp(X, handL)"),
+        (2, "Fix(X, table, handL)"),
+        (2, "Fix(Z, S, handR)"),
+    ]
+
+
+def test_sequences_differing_in_simultaneous_order_are_the_same_solution() -> None:
+    w = world(swap_problem())
+    a = schedule(w, [grasp("R", L), grasp("Y", R), fix("R", "table", L), fix("Y", "table", R)])
+    b = schedule(w, [grasp("Y", R), grasp("R", L), fix("Y", "table", R), fix("R", "table", L)])
+    assert a == b and a.makespan == 2
+
+
+def test_blue_is_fixed_from_the_start_and_never_moves() -> None:
+    p = swap_problem()
+    w = world(p)
+    assert w.start[w.index["B"]] == FIXED
+    sols = solve(p)
+    assert sols.stats.complete
+    assert all(s.move.obj != "B" for plan in sols.plans for s in plan.steps)
+    assert sols.min_s(one_hand=True) == 6 and sols.min_s(one_hand=False) == 2
+
+
+def test_mirrors_are_one_solution_and_one_hand_plans_use_the_first_hand() -> None:
+    sols = solve(figure3_problem())
+    keys = {p.steps for p in sols.plans}
+    assert all(mirrored(p).steps not in keys for p in sols.two_hand)
+    assert all(p.hands == (L,) for p in sols.one_hand)
+
+
+def _replays(p: Problem, plan_set: str) -> None:
+    w = world(p)
+    for plan in solve(p, plan_set).plans:
+        assert canonical(schedule(w, linearize(w, plan)), w.hands) == plan
+
+
+def test_every_solution_replays_and_reschedules_to_itself() -> None:
+    _replays(figure3_problem(), "all")
+    _replays(swap_problem(), "efficient")
+
+
+@pytest.mark.slow
+def test_every_solution_of_the_swap_replays() -> None:
+    _replays(swap_problem(), "all")
+
+
+def test_efficient_set_is_a_subset_of_all_and_only_places_when_fix_is_blocked() -> None:
+    p = figure3_problem()
+    eff, every = solve(p, "efficient"), solve(p, "all")
+    assert {x.steps for x in eff.plans} < {x.steps for x in every.plans}
+    w = world(p)
+    for plan in eff.plans:
+        state = w.start
+        for move in linearize(w, plan):
+            if move.kind == "place":
+                assert not applicable(
+                    w, state, fix(move.obj, w.fix_support(w.index[move.obj]), move.hand)
+                )
+            state, _ = apply(w, state, move)
+
+
+def test_whole_tower_moved_at_once_is_fixed_with_its_base() -> None:
+    initial = towers_scene("a", {-0.125: ["A", "B"]})
+    target = towers_scene("b", {0.125: ["A", "B"]})
+    sols = solve(Problem(1, initial, target))
+    best = sols.plans[0]
+    assert times(best) == [(1, "Grasp(A, handL)"), (2, "Fix(A, table, handL)")]
+    assert best.multi_block_moves == 1 and best.steps[0].move.carried == ("B",)
+
+
+def test_blocks_leaning_on_each_other() -> None:
+    """Problem 7/8 style: R and B lean on each other. Each is fixed against the other; grasping
+    one disturbs the other unless the other hand takes it at the same time."""
+    h = 0.10
+    t = math.radians(20)
+    r = Block("R", "red", Pose(-0.03, h / 2 * math.cos(t), -t))
+    b = Block("B", "blue", Pose(0.03, h / 2 * math.cos(t), t))
+    tent = Scene("tent", (r, b))
+    flat = towers_scene("flat", {-0.125: ["R"], 0.125: ["B"]})
+    build, undo = Problem(7, flat, tent), Problem(8, tent, flat)
+    w = world(build)
+    assert w.target_supports[w.index["R"]] == ("table", "B")
+    assert w.target_supports[w.index["B"]] == ("table", "R")
+    assert solve(build).min_s(one_hand=True) == 4
+    undone = solve(undo)
+    assert undone.min_s(one_hand=False) == 2
+    assert times(undone.two_hand[0])[:2] == [
+        (1, "Grasp(B, handL)"),
+        (1, "Grasp(R, handR)"),
+    ] or times(undone.two_hand[0])[:2] == [(1, "Grasp(R, handL)"), (1, "Grasp(B, handR)")]
+
+
+def test_mid_plan_state_from_a_scene_with_a_held_block() -> None:
+    p = figure3_problem()
+    w = world_from_scene(p.initial, p.target, held={L: "R"})
+    state = w.start
+    for move in FIG3B[1:]:
+        state, _ = apply(w, state, move)
+    assert all(e == FIXED for e in state)
+
+
+def test_unreachable_targets_are_clear_errors() -> None:
+    p = figure3_problem()
+    extra = Scene("t", (*p.target.blocks, Block("G", "green", Pose(0.125, 0.05))))
+    with pytest.raises(PlanningError, match="G are not in the initial scene"):
+        world_from_scene(p.initial, extra)
+    with pytest.raises(PlanningError, match="rests on held block 'Y'"):
+        world_from_scene(p.target, p.target, held={R: "Y"}, fixed={"B", "R"})
+    with pytest.raises(PlanningError, match="unknown plan set"):
+        solve(p, "some")  # type: ignore[arg-type]
+
+
+def test_budget_stops_with_a_clear_message() -> None:
+    sols = solve(swap_problem(), "all", budget=Budget(nodes=500))
+    assert not sols.stats.complete
+    assert "node budget of 500 exhausted" in sols.stats.message
+    assert "complete" in sols.stats.message
+    assert sols.plans  # what was found so far is kept
+
+
+def test_mcts_is_seeded_and_finds_the_optimum() -> None:
+    p = figure3_problem()
+    a = solve(p, method="mcts", seed=3, budget=Budget(iterations=300))
+    b = solve(p, method="mcts", seed=3, budget=Budget(iterations=300, seconds=119))
+    assert [x.steps for x in a.plans] == [x.steps for x in b.plans]
+    assert a.plans[0].makespan == 2
+
+
+def test_mcts_matches_bfs_optimum_on_a_five_block_problem() -> None:
+    p = tower_problem(5)
+    w = world(p)
+    best, _ = shortest_length(w, "efficient")
+    found = solve(p, "efficient", method="mcts", seed=0, budget=Budget(iterations=1500))
+    assert min(len(x.steps) for x in found.plans) == best
