@@ -13,7 +13,15 @@ import sys
 from cogmodel.errors import CogmodelError
 
 #: Subcommand modules under cogmodel.commands, in the order ``--help`` lists them.
-COMMANDS: tuple[str, ...] = ("problems", "stability", "gallery", "reproduce", "predict", "motion")
+COMMANDS: tuple[str, ...] = (
+    "problems",
+    "plans",
+    "stability",
+    "gallery",
+    "reproduce",
+    "predict",
+    "motion",
+)
 
 
 def build_parser() -> argparse.ArgumentParser:
