@@ -34,34 +34,34 @@ def point_clearance(p: np.ndarray, radius: float, obstacle: Obstacle) -> tuple[f
     """Signed clearance of a sphere from an obstacle (< 0: overlap) and the separating normal."""
     if obstacle.corners is None:
         return float(p[1] - radius), np.array([0.0, 1.0])
-    gaps, normals = point_clearances(p, radius, obstacle.corners[None])
-    return float(gaps[0]), normals[0]
+    gaps, normals = point_clearances(p[None], np.array([radius]), obstacle.corners[None])
+    return float(gaps[0, 0]), normals[0, 0]
 
 
 def point_clearances(
-    p: np.ndarray, radius: float, rectangles: np.ndarray
+    points: np.ndarray, radii: np.ndarray, rectangles: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`point_clearance` against many rectangles at once (corners shape (m, 4, 2))."""
+    """:func:`point_clearance` of many spheres (centres (N, 2), radii (N,)) against many
+    rectangles (corners (m, 4, 2)) at once: gaps (N, m) and normals (N, m, 2)."""
     centre = rectangles.mean(axis=1)
     u = rectangles[:, 1] - rectangles[:, 0]
     v = rectangles[:, 3] - rectangles[:, 0]
     half = np.stack([np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)], axis=1) / 2
-    u = u / (2 * half[:, :1])
-    v = v / (2 * half[:, 1:])
-    d = p - centre
-    local = np.stack([np.sum(d * u, axis=1), np.sum(d * v, axis=1)], axis=1)
-    q = np.abs(local) - half
+    axes = np.stack([u / (2 * half[:, :1]), v / (2 * half[:, 1:])], axis=1)  # (m, 2, 2)
+    d = points[:, None, :] - centre[None]  # (N, m, 2)
+    local = np.einsum("nmj,mkj->nmk", d, axes)
+    q = np.abs(local) - half[None]
     sign = np.where(local >= 0, 1.0, -1.0)
     out = np.maximum(q, 0.0)
-    outside = np.linalg.norm(out, axis=1)
+    outside = np.linalg.norm(out, axis=2)
     is_out = outside > 0
-    ln = np.where(is_out[:, None], sign * out / np.where(is_out, outside, 1.0)[:, None], 0.0)
-    k = np.argmax(q, axis=1)
-    inside = ~is_out
-    ln[inside, k[inside]] = sign[inside, k[inside]]
-    dist = np.where(is_out, outside, q.max(axis=1))
-    normals = ln[:, :1] * u + ln[:, 1:] * v
-    return dist - radius, normals
+    ln = sign * out / np.where(is_out, outside, 1.0)[..., None]
+    k = np.argmax(q, axis=2)
+    inside_dir = np.where(np.arange(2)[None, None] == k[..., None], sign, 0.0)
+    ln = np.where(is_out[..., None], ln, inside_dir)
+    dist = np.where(is_out, outside, q.max(axis=2))
+    normals = np.einsum("nmk,mkj->nmj", ln, axes)
+    return dist - radii[:, None], normals
 
 
 def polygon_clearance(corners: np.ndarray, obstacle: Obstacle) -> tuple[float, np.ndarray]:

@@ -10,10 +10,13 @@ iteration solves a quadratic program around the previous trajectory:
 * forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
   (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
   the grasp direction) ``k`` steps from either end;
-* linearised half-spaces keeping the palm and wrist spheres, and every corner of each held block,
+* linearised half-spaces keeping the palm and wrist spheres (``clearance`` away), and every
+  corner of each held block (``tolerance`` away, so that linearisation errors stay within it),
   out of the blocks on the table and above the table; blocks a held block touches at the start
   (or end) are exempt for the first (last) ``k`` steps, when it lifts off (sets down);
-* the two palms at least ``separation`` apart, linearised along the line between them.
+* the two palms at least ``separation`` apart, linearised along the line between them, and the
+  blocks held by two simultaneously moving hands kept apart by the same kind of half-space
+  (each separating axis linearised in both arms' joints).
 
 It stops when the true (not linearised) end-effector and waypoint errors are below
 ``tolerance`` (1 mm) and no constraint is violated by more than it; else, after
@@ -125,13 +128,18 @@ class _Program:
         self.dep_c = [cp.Parameter(3) if d else None for d in depart]
         self.arr_A = [cp.Parameter((3, 6)) if a else None for a in arrive]
         self.arr_c = [cp.Parameter(3) if a else None for a in arrive]
-        self.G = [cp.Parameter((rows, n)) for _ in range(T - 1)]
-        self.h = [cp.Parameter(rows) for _ in range(T - 1)]
-        self.P = [cp.Parameter((2 * n_arms, n)) for _ in range(T - 1)]
-        self.p = [cp.Parameter(2 * n_arms) for _ in range(T - 1)]
+        # One Parameter per kind, sliced per step: fewer Parameters, less cvxpy overhead.
+        m = 2 * n_arms
+        self.G = cp.Parameter(((T - 1) * rows, n))
+        self.h = cp.Parameter((T - 1) * rows)
+        self.P = cp.Parameter(((T - 1) * m, n))
+        self.p = cp.Parameter((T - 1) * m)
         Q = self.Q
         acc = Q[2:] - 2 * Q[1:-1] + Q[:-2]
-        planar = sum(cp.sum_squares(self.P[t] @ Q[t + 1] - self.p[t]) for t in range(T - 1))
+        planar = sum(
+            cp.sum_squares(self.P[t * m : (t + 1) * m] @ Q[t + 1] - self.p[t * m : (t + 1) * m])
+            for t in range(T - 1)
+        )
         objective = (
             cp.sum_squares(acc)
             + cp.sum_squares(Q[1] - Q[0])
@@ -155,7 +163,8 @@ class _Program:
             if arrive[a]:
                 cons.append(self.arr_A[a] @ Q[T - k, sl] == self.arr_c[a])
         for t in range(T - 1):
-            cons.append(self.G[t] @ Q[t + 1] >= self.h[t])
+            rs = slice(t * rows, (t + 1) * rows)
+            cons.append(self.G[rs] @ Q[t + 1] >= self.h[rs])
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self) -> str:
@@ -203,6 +212,20 @@ def _kinematics(q: np.ndarray, arm: str) -> _ArmState:
     return _ArmState(p, rot, ja, jl, planar_hand(p, rot))
 
 
+def _probe_clearances(kin: dict, rects: np.ndarray) -> dict:
+    """Clearances (gaps, normals) of every palm and wrist sphere from every block, in one go."""
+    if not len(rects):
+        return {}
+    keys, points, radii = [], [], []
+    for (t, arm), ks in kin.items():
+        for i, (back, radius) in enumerate(_probe_offsets()):
+            keys.append((t, arm, i))
+            points.append((ks.p - ks.rot[:, 2] * back)[[0, 2]])
+            radii.append(radius)
+    gaps, normals = point_clearances(np.array(points), np.array(radii), rects)
+    return {key: (gaps[n], normals[n]) for n, key in enumerate(keys)}
+
+
 def _probe_offsets() -> tuple[tuple[float, float], ...]:
     """Palm and wrist: (distance behind the grasp centre along the approach axis, radius)."""
     s = robot().spec
@@ -232,7 +255,29 @@ def _contact_windows(spec: SegmentSpec, obstacles: list[Obstacle]):
     return out
 
 
-def _assemble(spec, Qbar, obstacles, windows, rows):
+def _pair_windows(spec: SegmentSpec) -> dict[tuple[int, int], tuple[bool, bool]]:
+    """Pairs of blocks held by the two moving hands (indices into the flat list of held blocks),
+    and whether they touch at the start and at the end (then they are exempt near that end)."""
+    if len(spec.arms) != 2:
+        return {}
+    rob = robot()
+    q = np.array(spec.q_start)
+    flat0, flat1 = [], []
+    for am in spec.arms:
+        start = planar_hand(*rob.hand_pose(q, am.arm))
+        flat0.append(_held_corners(am, start))
+        flat1.append(_held_corners(am, am.goal_hand))
+    n0 = len(spec.arms[0].held)
+    out = {}
+    for i in range(n0):
+        for j in range(len(spec.arms[1].held)):
+            t0 = polygon_clearance(flat0[0][i], Obstacle("", flat0[1][j]))[0] < 2e-3
+            t1 = polygon_clearance(flat1[0][i], Obstacle("", flat1[1][j]))[0] < 2e-3
+            out[(i, n0 + j)] = (t0, t1)
+    return out
+
+
+def _assemble(spec, Qbar, obstacles, windows, pairs, rows):
     """Collision and planarity rows of every step, linearised at the iterate Qbar (T+1, 16)."""
     rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
     st = spec.settings
@@ -247,6 +292,8 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
     for a in idle:
         p, rot = rob.hand_pose(Qbar[0], a)
         idle_palms.append(p - rot[:, 2] * probes[0][0])
+    kin = {(t, am.arm): _kinematics(Qbar[t], am.arm) for t in range(1, T) for am in spec.arms}
+    clear = _probe_clearances(kin, rects)
     Gs, hs, Ps, ps = [], [], [], []
     for t in range(1, T):
         G = np.zeros((rows, n))
@@ -255,10 +302,11 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
         pv = np.zeros(2 * n_arms)
         r = 0
         palms = []
+        carried = []
         for a, am in enumerate(spec.arms):
             sl = slice(6 * a, 6 * a + 6)
             qa = Qbar[t][rob.arm_dofs(am.arm)]
-            ks = _kinematics(Qbar[t], am.arm)
+            ks = kin[(t, am.arm)]
             approach = ks.rot[:, 2]
             for i, (back, radius) in enumerate(probes):
                 centre = ks.p - approach * back
@@ -268,7 +316,7 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
                 c2 = centre[[0, 2]]
                 j2 = jp[[0, 2]]
                 if len(rects):
-                    gaps, normals = point_clearances(c2, radius, rects)
+                    gaps, normals = clear[(t, am.arm, i)]
                     for i_ob in np.argsort(gaps, kind="stable")[:_NEAREST]:
                         if gaps[i_ob] < _ACTIVATION:
                             nj = normals[i_ob] @ j2
@@ -283,6 +331,7 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
                 windows[a], _held_corners(am, ks.hand), strict=True
             ):
                 jc = [ks.point(np.array([c[0], ks.p[1], c[1]]) - ks.p)[[0, 2]] for c in corners]
+                carried.append((sl, qa, corners, jc))
                 skip = (touch0 if t <= k else set()) | (touch1 if t >= T - k else set())
                 cand = [
                     (polygon_clearance(corners, ob), ob) for ob in obstacles if ob.name not in skip
@@ -293,7 +342,7 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
                         support = ob.support(normal)
                         for c, j in zip(corners, jc, strict=True):
                             G[r, sl] = normal @ j
-                            h[r] = support - normal @ c + normal @ j @ qa
+                            h[r] = st.tolerance + support - normal @ c + normal @ j @ qa
                             r += 1
                     else:
                         r += 4
@@ -311,6 +360,25 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
             jw = -_skew(y_h) @ ks.ja  # d(y_h) = omega x y_h = -[y_h]x omega
             P[2 * a : 2 * a + 2, sl] = jw[[0, 2]]
             pv[2 * a : 2 * a + 2] = jw[[0, 2]] @ qa - np.array([y_h[0], y_h[2]])
+        # Blocks held by the two moving hands stay apart (unless they touch at that end).
+        for (i, j), (touch0, touch1) in pairs.items():
+            s0, q0, ca, ja = carried[i]
+            s1, q1, cb, jb = carried[j]
+            gap, nrm = polygon_clearance(ca, Obstacle("", cb))
+            if gap < _ACTIVATION and not (touch0 and t <= k) and not (touch1 and t >= T - k):
+                star = int(np.argmax(cb @ nrm))
+                for c, jac in zip(ca, ja, strict=True):
+                    G[r, s0] = nrm @ jac
+                    G[r, s1] = -nrm @ jb[star]
+                    h[r] = (
+                        st.tolerance
+                        - (nrm @ c - nrm @ cb[star])
+                        + nrm @ jac @ q0
+                        - nrm @ jb[star] @ q1
+                    )
+                    r += 1
+            else:
+                r += 4
         # Palm separation: between the two moving palms, or from the idle one.
         if len(palms) == 2:
             (c0, j0, s0, q0), (c1, j1, s1, q1) = palms
@@ -339,7 +407,7 @@ def _assemble(spec, Qbar, obstacles, windows, rows):
     return Gs, hs, Ps, ps
 
 
-def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
+def _violations(spec, Q, obstacles, windows, pairs) -> tuple[float, str]:
     """Largest true constraint violation (m) along a trajectory and what it is."""
     rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
     st = spec.settings
@@ -348,10 +416,12 @@ def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
     probes = _probe_offsets()
     worst, what = 0.0, ""
     moving = [am.arm for am in spec.arms]
+    kin = {(t, am.arm): _kinematics(Q[t], am.arm) for t in range(1, T) for am in spec.arms}
+    clear = _probe_clearances(kin, rects)
     for t in range(1, T):
         palms = {}
         for a, am in enumerate(spec.arms):
-            ks = _kinematics(Q[t], am.arm)
+            ks = kin[(t, am.arm)]
             approach = ks.rot[:, 2]
             for i, (back, radius) in enumerate(probes):
                 centre = ks.p - approach * back
@@ -361,7 +431,7 @@ def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
                 if radius - centre[2] > worst:
                     worst, what = radius - centre[2], f"{label} hits the table"
                 if len(rects):
-                    gaps = point_clearances(centre[[0, 2]], radius, rects)[0]
+                    gaps = clear[(t, am.arm, i)][0]
                     j = int(np.argmin(gaps))
                     if -gaps[j] > worst:
                         worst, what = -float(gaps[j]), f"{label} hits {obstacles[j].name}"
@@ -378,13 +448,25 @@ def _violations(spec, Q, obstacles, windows) -> tuple[float, str]:
             tilt = float(np.linalg.norm(np.cross(ks.rot[:, 1], [0.0, 1.0, 0.0])))
             if am.held and tilt > st.out_of_plane and tilt > worst:
                 worst, what = tilt, f"{am.arm} turns out of the image plane"
+        if pairs:
+            flat = [
+                (am.held[i][0].name, c)
+                for am in spec.arms
+                for i, c in enumerate(_held_corners(am, kin[(t, am.arm)].hand))
+            ]
+            for (i, j), (touch0, touch1) in pairs.items():
+                if (touch0 and t <= k) or (touch1 and t >= T - k):
+                    continue
+                gap = polygon_clearance(flat[i][1], Obstacle("", flat[j][1]))[0]
+                if -gap > worst:
+                    worst, what = -gap, f"held blocks {flat[i][0]} and {flat[j][0]} collide"
         others = [a for a in ("handL", "handR") if a not in moving]
         for a in others:
             p, rot = rob.hand_pose(Q[t], a)
             palms[a] = p - rot[:, 2] * probes[0][0]
         if len(palms) == 2:
             dist = float(np.linalg.norm(palms["handL"] - palms["handR"]))
-            if st.separation - dist > worst + 0.01:
+            if st.separation - dist > max(worst, st.tolerance):
                 worst, what = st.separation - dist, "the hands come too close"
     return worst, what
 
@@ -481,7 +563,8 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         if b.name not in held_names and b.name not in spec.exempt
     ]
     windows = _contact_windows(spec, [*obstacles, TABLE_OBSTACLE])
-    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 1
+    pairs = _pair_windows(spec)
+    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + 1
     prog = _program(
         len(spec.arms),
         rows,
@@ -510,12 +593,11 @@ def solve_segment(spec: SegmentSpec) -> Segment:
                 kr, e = arr
                 prog.arr_A[a].value = kr.jl
                 prog.arr_c[a].value = kr.jl @ Qfull[T - k][rob.arm_dofs(spec.arms[a].arm)] + e
-        Gs, hs, Ps, ps = _assemble(spec, Qfull, obstacles, windows, rows)
-        for t in range(T - 1):
-            prog.G[t].value = Gs[t]
-            prog.h[t].value = hs[t]
-            prog.P[t].value = Ps[t]
-            prog.p[t].value = ps[t]
+        Gs, hs, Ps, ps = _assemble(spec, Qfull, obstacles, windows, pairs, rows)
+        prog.G.value = np.vstack(Gs)
+        prog.h.value = np.concatenate(hs)
+        prog.P.value = np.vstack(Ps)
+        prog.p.value = np.concatenate(ps)
         prog.qbar.value = Qfull[:, dofs]
         status = prog.solve()
         if status not in ("optimal", "optimal_inaccurate"):
@@ -524,7 +606,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         Qfull = Qfull.copy()
         Qfull[:, dofs] = prog.Q.value
         err, _ = _end_errors(spec, Qfull)
-        viol, what = _violations(spec, Qfull, obstacles, windows)
+        viol, what = _violations(spec, Qfull, obstacles, windows, pairs)
         if err < st.tolerance and viol < st.tolerance:
             return _segment(spec, Qfull, True, "", it, time.perf_counter() - t0)
         reason = f"not converged after {it} iterations: " + (
