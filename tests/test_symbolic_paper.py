@@ -1,0 +1,92 @@
+"""The symbolic planner on the paper's 34 problems (problems/paper.toml)."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from cogmodel.cli import main
+from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+from cogmodel.symbolic import FIXED, Budget, shortest_length, solve, world
+
+pytestmark = pytest.mark.skipif(not DEFAULT_PROBLEMS.exists(), reason="no problems/paper.toml")
+
+QUICK = Budget(nodes=20_000)
+
+
+@pytest.fixture(scope="module")
+def problems():
+    return load_problems().problems
+
+
+def test_every_problem_has_a_one_hand_solution(problems) -> None:
+    for p in problems:
+        found = shortest_length(world(p, ("handL",)), "efficient")
+        assert found is not None, f"problem {p.id}"
+        assert found[0] % 2 == 0
+
+
+def test_problem_1_blue_never_moves(problems) -> None:
+    p = next(p for p in problems if p.id == 1)
+    w = world(p)
+    assert w.start[w.index["B"]] == FIXED
+    sols = solve(p, "efficient")
+    assert sols.stats.complete
+    assert all(s.move.obj != "B" for plan in sols.plans for s in plan.steps)
+    assert (sols.min_s(one_hand=True), sols.min_s(one_hand=False)) == (6, 2)
+
+
+def test_efficient_is_a_subset_of_all_where_both_complete(problems) -> None:
+    for p in problems[:14]:
+        eff, every = solve(p, "efficient", budget=QUICK), solve(p, "all", budget=QUICK)
+        if eff.stats.complete and every.stats.complete:
+            assert {x.steps for x in eff.plans} <= {x.steps for x in every.plans}, p.id
+        assert eff.min_s(one_hand=True) is not None
+
+
+def test_plans_command_json(capsys) -> None:
+    assert main(["plans", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["problem"] == 1 and out["set"] == "efficient" and out["complete"]
+    best = out["solutions"][0]
+    assert best["s"] == 2 and not best["one_hand"]
+    assert [s["t"] for s in best["steps"]] == [1, 1, 2, 2]
+
+
+def test_plans_command_reports_an_exhausted_budget(capsys) -> None:
+    assert main(["plans", "15", "--nodes", "1000"]) == 0
+    err = capsys.readouterr().err
+    assert "search stopped early" in err and "node budget of 1000" in err
+
+
+def test_plans_command_unknown_problem(capsys) -> None:
+    assert main(["plans", "99"]) == 2
+    assert "no problem 99" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_summary_json_covers_every_problem_and_both_sets(capsys) -> None:
+    assert main(["plans", "--summary", "--json", "--nodes", "50000"]) == 0
+    rows = json.loads(capsys.readouterr().out)
+    assert len(rows) == 68
+    assert set(rows[0]) == {
+        "problem",
+        "set",
+        "n_one_hand",
+        "n_two_hand",
+        "min_s_one_hand",
+        "min_s_two_hand",
+    }
+    assert all(r["n_one_hand"] > 0 for r in rows)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("plan_set", ["efficient", "all"])
+def test_mcts_finds_every_minimal_makespan_solution(problems, plan_set) -> None:
+    for p in problems:
+        exact = solve(p, plan_set, budget=Budget(nodes=100_000))
+        s_min = exact.plans[0].makespan
+        optimal = {x.steps for x in exact.plans if x.makespan == s_min}
+        found = solve(p, plan_set, method="mcts", seed=0, budget=Budget(iterations=4000))
+        assert optimal <= {x.steps for x in found.plans}, p.id
