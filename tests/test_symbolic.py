@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import math
+import random
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from cogmodel.scene import Block, Pose, Problem, Scene
 from cogmodel.symbolic import (
@@ -15,6 +18,8 @@ from cogmodel.symbolic import (
     applicable,
     apply,
     canonical,
+    is_goal,
+    legal_moves,
     linearize,
     mirrored,
     schedule,
@@ -29,6 +34,7 @@ from cogmodel.symbolic.examples import (
     tower_problem,
     towers_scene,
 )
+from cogmodel.symbolic.state import symmetric_key
 
 L, R = "handL", "handR"
 
@@ -270,3 +276,57 @@ def test_mcts_matches_bfs_optimum_on_a_five_block_problem() -> None:
     best, _ = shortest_length(w, "efficient")
     found = solve(p, "efficient", method="mcts", seed=0, budget=Budget(iterations=1500))
     assert min(len(x.steps) for x in found.plans) == best
+
+
+def test_an_eight_move_one_hand_plan_has_makespan_8() -> None:
+    """Fig. 3C's plan parks both blocks first. Its Fix(R, Y) while Y is still on the table is not
+    allowed here (Y is not final), so Y is fixed before R is picked up again."""
+    w = world(figure3_problem())
+    moves = [
+        grasp("R", R),
+        place("R", "table", R),
+        grasp("Y", R),
+        place("Y", "table", R),
+        grasp("Y", R),
+        fix("Y", "B", R),
+        grasp("R", R),
+        fix("R", "Y", R),
+    ]
+    plan = schedule(w, moves)
+    assert plan.makespan == 8 and plan.one_hand
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 10**6), plan_set=st.sampled_from(["efficient", "all"]))
+def test_random_solutions_schedule_consistently(seed: int, plan_set: str) -> None:
+    """Random walks to the goal on a 4-block problem: no hand or block does two things at one
+    timestamp, one-hand plans are sequential, and the schedule survives a replay."""
+    rng = random.Random(seed)
+    w = world(tower_problem(4))
+    state, moves, seen = w.start, [], {symmetric_key(w.start)}
+    while not is_goal(state) and len(moves) < 40:
+        options = [
+            (m, nxt)
+            for m in legal_moves(w, state, plan_set)  # type: ignore[arg-type]
+            if symmetric_key(nxt := apply(w, state, m)[0]) not in seen
+        ]
+        if not options:
+            return
+        fixes = [o for o in options if o[0].kind == "fix"]
+        move, state = rng.choice(fixes if fixes and rng.random() < 0.7 else options)
+        seen.add(symmetric_key(state))
+        moves.append(move)
+    if not is_goal(state):
+        return
+    plan = schedule(w, moves)
+    per_t: dict[int, list] = {}
+    for s in plan.steps:
+        per_t.setdefault(s.t, []).append(s.move)
+    for t, ms in per_t.items():
+        assert len({m.hand for m in ms}) == len(ms), t
+        touched = [b for m in ms for b in (m.obj, *m.carried)]
+        assert len(set(touched)) == len(touched), t
+    assert sorted(per_t) == list(range(1, plan.makespan + 1))
+    if plan.one_hand:
+        assert plan.makespan == len(moves)
+    assert schedule(w, linearize(w, plan)) == plan
