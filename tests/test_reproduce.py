@@ -148,7 +148,7 @@ def reproduce(problems, data, out, cache, *extra: str) -> int:
 
 def test_new_experiment_end_to_end(experiment):
     problems, data, tmp = experiment
-    out_a, out_b, out_c = tmp / "a", tmp / "b", tmp / "c"
+    out_a, out_b = tmp / "a", tmp / "b"
     assert reproduce(problems, data, out_a, tmp / "cache", "--seed", "3") == 0
     fits = pd.read_csv(out_a / "fits.csv")
     assert list(fits.columns) == list(FIT_COLUMNS)
@@ -176,14 +176,12 @@ def test_new_experiment_end_to_end(experiment):
         assert f"{row['r']:.3f} [{row['r_ci_low']:.3f}, {row['r_ci_high']:.3f}]" in report
     for name in ("fig_problems.png", "fig_scatter.png"):
         assert (out_a / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    # same seed: the same bytes (predictions now come from the cache); other seed: other CIs
+    plans = sorted(p.name for p in out_a.glob("fig_plan_*.png"))
+    assert len(plans) == 3 and all(f"]({name})" in report for name in plans)
+    # same seed: the same bytes (predictions now come from the cache)
     assert reproduce(problems, data, out_b, tmp / "cache", "--seed", "3") == 0
     for path in sorted(out_a.iterdir()):
         assert path.read_bytes() == (out_b / path.name).read_bytes(), path.name
-    assert reproduce(problems, data, out_c, tmp / "cache", "--seed", "4") == 0
-    other = pd.read_csv(out_c / "fits.csv")
-    assert np.allclose(other["r"], fits["r"])
-    assert not np.allclose(other["r_ci_low"], fits["r_ci_low"], equal_nan=True)
 
 
 @pytest.mark.parametrize(

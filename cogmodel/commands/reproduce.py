@@ -26,6 +26,7 @@ from cogmodel.model.predict import (
     write_csv,
 )
 from cogmodel.model.variants import PRESETS, preset
+from cogmodel.report.figures import plan_drawings
 from cogmodel.report.report import write_report
 from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
 
@@ -171,6 +172,7 @@ def run(args: argparse.Namespace) -> int:
             "variants": ", ".join(f"`{v.name}`" for v in variants),
         },
         notes=run_notes(model, analysis),
+        plan_figures=plan_drawings(model, analysis, problem_set),
         extra_files={
             PREDICTIONS_CSV: "P(one hand) per problem and variant at beta = 1 and fitted betas",
             SOLUTIONS_CSV: "every solution with its costs, verdict and reason",

@@ -1,4 +1,5 @@
-"""Report figures: per-problem bars (like the paper's Fig. 2) and a variants x experiments scatter.
+"""Report figures: per-problem bars (like the paper's Fig. 2), a variants x experiments scatter
+(like its Fig. 4) and keyframe drawings of the plans of three problems.
 
 matplotlib's object API (no pyplot state, nothing shown). Figures are returned, not saved:
 :func:`cogmodel.fileio.save_figure` writes them with fixed metadata, so the same run gives
@@ -12,6 +13,11 @@ from matplotlib.figure import Figure
 from statsmodels.stats.proportion import proportion_confint
 
 from cogmodel.fitting import Analysis, Observations
+from cogmodel.geometry import execute
+from cogmodel.model.predict import ModelRun, mode_of
+from cogmodel.report.plan_drawing import plan_figure
+from cogmodel.scene import ProblemSet
+from cogmodel.symbolic.plan import Plan
 
 #: One colour per experiment, in run order (the paper's red for the lab, blue for online).
 EXPERIMENT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b")
@@ -107,3 +113,52 @@ def scatter_grid(analysis: Analysis) -> Figure:
             ax.tick_params(labelsize=7)
     fig.tight_layout()
     return fig
+
+
+def illustrated_problems(analysis: Analysis, n: int = 3) -> tuple[int, ...]:
+    """Problems worth drawing: the best, the median and the worst fitted (first experiment's best
+    variant, by absolute residual; ties broken by problem id)."""
+    best = analysis.best(next(iter(analysis.experiments)))
+    residual = np.abs(best.predicted - best.observed)
+    order = sorted(range(len(best.problems)), key=lambda j: (residual[j], best.problems[j]))
+    if len(order) <= n:
+        picks = order
+    else:
+        picks = [order[round(k * (len(order) - 1) / (n - 1))] for k in range(n)]
+    return tuple(best.problems[j] for j in picks)
+
+
+def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[Plan, float] | None:
+    """The variant's lowest-cost surviving plan of a problem (first in the planner's order on
+    ties), with its cost; None if no plan survived."""
+    v = next(v for v in run.variants if v.name == variant)
+    outcomes = run.outcomes[problem][v.plan_set.which, mode_of(v)]
+    alive = [(float(v.cost(o)), i, o.plan) for i, o in enumerate(outcomes) if o.survived]
+    if not alive:
+        return None
+    cost, _, plan = min(alive, key=lambda t: t[:2])
+    return plan, cost
+
+
+def plan_drawings(
+    run: ModelRun, analysis: Analysis, problem_set: ProblemSet, n: int = 3
+) -> dict[int, tuple[str, Figure]]:
+    """Keyframe drawings (the geometric solver's motion) of the best variant's cheapest plan for
+    :func:`illustrated_problems`; problem id -> (caption, figure)."""
+    first = next(iter(analysis.experiments))
+    best = analysis.best(first)
+    out: dict[int, tuple[str, Figure]] = {}
+    for pid in illustrated_problems(analysis, n):
+        found = cheapest_plan(run, best.variant, pid)
+        if found is None:
+            continue
+        plan, cost = found
+        problem = problem_set.problem(pid)
+        j = best.problems.index(pid)
+        hands = "one hand" if plan.one_hand else "two hands"
+        caption = (
+            f"Problem {pid}: cheapest plan of `{best.variant}` ({hands}, cost {cost:g}); "
+            f"{first} data {best.observed[j]:.3f}, fitted P(one hand) {best.predicted[j]:.3f}"
+        )
+        out[pid] = (caption, plan_figure(execute(plan, problem), problem))
+    return out

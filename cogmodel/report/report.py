@@ -31,7 +31,7 @@ HUMAN_CSV = "human_agreement.csv"
 FITTED_CSV = "fitted.csv"
 PROBLEMS_PNG = "fig_problems.png"
 SCATTER_PNG = "fig_scatter.png"
-PLANS_PNG = "fig_plans.png"
+PLAN_PNG = "fig_plan_{problem}.png"
 
 
 def write_csv(df: pd.DataFrame, path: Path) -> Path:
@@ -164,7 +164,15 @@ def _methods(analysis: Analysis) -> str:
         "- Fit: grid start, fine-grid refinement, then statsmodels GenericLikelihoodModel with "
         "scipy L-BFGS-B (bounded); SEs from the numerical Hessian, n/a at a bound.",
         "- CV: leave one problem out; the held-out problem is predicted from a fit to the others.",
-        f"- Bootstrap: {analysis.n_samples} resamples of problems with replacement "
+        f"- Bootstrap: {analysis.n_samples} resamples of problems with replacement"
+        + (
+            " (and of participants within "
+            + ", ".join(f"`{e}`" for e in analysis.participants_resampled)
+            + ")"
+            if analysis.participants_resampled
+            else ""
+        )
+        + " "
         f"(numpy default_rng, seed {analysis.seed}), shared by all variants, so comparisons are "
         f"paired; beta refitted in every resample on a grid of {BETA_GRID.size} values "
         "(relative step about 7%); r weighted by how often a problem was drawn; 95% percentile "
@@ -185,14 +193,15 @@ def write_report(
     title: str = "Model comparison",
     provenance: Mapping[str, str] | None = None,
     notes: Sequence[str] = (),
-    plan_figure: Figure | None = None,
+    plan_figures: Mapping[int, tuple[str, Figure]] | None = None,
     extra_files: Mapping[str, str] | None = None,
 ) -> list[Path]:
     """Write report.md, its CSV twins and figures into ``out_dir``; return the paths written.
 
     ``provenance`` lines (e.g. the command, the problem and data files) head the report;
-    ``notes`` are listed as found by the run (e.g. unsolved problems); ``extra_files`` maps
-    files written by the caller (such as predictions.csv) to a description for the file list.
+    ``notes`` are listed as found by the run (e.g. unsolved problems); ``plan_figures`` maps a
+    problem id to a caption and a drawing of a plan; ``extra_files`` maps files written by the
+    caller (such as predictions.csv) to a description for the file list.
     """
     out = Path(out_dir)
     written = [
@@ -203,8 +212,9 @@ def write_report(
         save_figure(problem_bars(analysis), out / PROBLEMS_PNG),
         save_figure(scatter_grid(analysis), out / SCATTER_PNG),
     ]
-    if plan_figure is not None:
-        written.append(save_figure(plan_figure, out / PLANS_PNG))
+    plans = dict(plan_figures or {})
+    for pid, (_, fig) in plans.items():
+        written.append(save_figure(fig, out / PLAN_PNG.format(problem=pid)))
     files = {
         FITS_CSV: "one row per variant and experiment",
         COMPARISONS_CSV: "paired bootstrap comparisons",
@@ -224,7 +234,10 @@ def write_report(
         else "## Paired comparisons\n\nNo pair of compared variants was run.",
         f"## Figures\n\n![Per-problem data and the best variant]({PROBLEMS_PNG})\n\n"
         f"![Data against each variant]({SCATTER_PNG})"
-        + (f"\n\n![Plans of three problems]({PLANS_PNG})" if plan_figure is not None else ""),
+        + "".join(
+            f"\n\n{caption}:\n\n![Plan of problem {pid}]({PLAN_PNG.format(problem=pid)})"
+            for pid, (caption, _) in plans.items()
+        ),
         "## All fits\n\n" + _fits_table(analysis.fits_table()),
         "## Per-problem predictions (fitted beta)\n\n" + _per_problem_tables(analysis),
     ]
