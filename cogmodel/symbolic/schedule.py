@@ -111,26 +111,38 @@ def schedule(w: World, moves: Iterable[Move]) -> Plan:
 
 def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
     """A move order that executes the plan one move at a time from ``state`` (default: the
-    world's start): within a timestamp, the moves in an order in which each applies (an enabling
-    move first, e.g. Fix(Y, B) before Fix(R, Y) in Fig. 3B). Raises if there is none -- after a
-    fall, that is how a caller learns that the rest of a plan no longer applies."""
+    world's start). Within a timestamp the moves go in an order in which each applies, the
+    enabling move first (Fix(Y, B) before Fix(R, Y) in Fig. 3B); among such orders, one that
+    reproduces the plan's passengers and disturbs no block another move of that timestamp handles
+    (Grasp(B) off a bridge pier before Grasp(pier)) is preferred. Raises if no order applies --
+    after a fall, that is how a caller learns that the rest of a plan no longer applies."""
     state = w.start if state is None else state
     out: list[Move] = []
     for t in sorted({s.t for s in plan.steps}):
-        for order in itertools.permutations(plan.at(t)):
-            trial, ok = state, True
+        moves = plan.at(t)
+        handled = {b for m in moves for b in (m.obj, *m.carried)}
+        fallback = None
+        for order in itertools.permutations(moves):
+            trial, valid, faithful = state, True, True
             for move in order:
                 if why_not(w, trial, move) is not None:
-                    ok = False
+                    valid = False
                     break
-                trial = apply_unchecked(w, trial, move)[0]
-            if ok:
-                out.extend(order)
-                state = trial
+                after, full = apply_unchecked(w, trial, move)
+                own = {move.obj, *full.carried}
+                changed = {w.names[j] for j in range(len(after)) if after[j] != trial[j]}
+                faithful &= full.carried == move.carried and not (changed - own) & handled
+                trial = after
+            if valid and faithful:
+                fallback = (order, trial)
                 break
-        else:
-            moves = ", ".join(str(m) for m in plan.at(t))
-            raise PlanningError(f"plan step t={t} ({moves}) does not apply in any order")
+            if valid and fallback is None:
+                fallback = (order, trial)
+        if fallback is None:
+            text = ", ".join(str(m) for m in moves)
+            raise PlanningError(f"plan step t={t} ({text}) does not apply in any order")
+        out.extend(fallback[0])
+        state = fallback[1]
     return out
 
 

@@ -312,8 +312,13 @@ def _in_hands(w: World, state: State) -> set[int]:
 
 
 def _has_on_top(w: World, state: State, i: int) -> bool:
+    """Whether some block rests on block i (a fixed block rests on its target supports)."""
     name = w.names[i]
-    return any(e[0] == "r" and name in e[1] for e in state)
+    return any(
+        name in (w.target_supports[j] if e == FIXED else e[1])
+        for j, e in enumerate(state)
+        if e[0] != "h"
+    )
 
 
 def occupies(w: World, entry: Entry, z: int, obj: int) -> bool:
