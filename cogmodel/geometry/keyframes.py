@@ -250,11 +250,13 @@ def release_keyframe(
     tol = scene.tolerances
     if move.kind == "fix":
         target = problem.target.block(move.obj).pose
-        # Of the two equivalent turns of a lone box, the one nearer the current angle.
-        angle = target.angle
-        if len(grasp.held) == 1:
-            angle += math.pi * round((obj.pose.angle - angle) / math.pi)
-        goals = [Pose(target.x, target.z, angle)]
+        # A lone box looks the same turned half a revolution: of the two turns, the one the
+        # hand reaches with the least tilt first.
+        turns = (0.0, math.pi) if len(grasp.held) == 1 else (0.0,)
+        goals = sorted(
+            (Pose(target.x, target.z, target.angle + k) for k in turns),
+            key=lambda pose: abs(wrap(grasp.hand_for(pose).angle)),
+        )
         what = f"fix {move.obj}"
     elif move.support == TABLE:
         angle = stable_angles(obj.pose.angle)[0]

@@ -6,7 +6,8 @@ iteration solves a quadratic program around the previous trajectory:
 * minimise the squared joint accelerations (the start and end repeated, KOMO's prefix, so the
   motion starts and ends at rest), plus a penalty keeping a loaded hand's closing axis along
   world y, so that held blocks stay in the image plane (checked: at most ``out_of_plane`` rad);
-* joint position and velocity limits; the start fixed; a trust region around the last iterate;
+* joint position and velocity limits; the start fixed; a trust region around the last iterate
+  (widened when the program is infeasible within it);
 * forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
   (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
   the grasp direction) ``k`` steps from either end;
@@ -120,6 +121,7 @@ class _Program:
         self.Q = cp.Variable((T + 1, n))
         self.q0 = cp.Parameter(n)
         self.qbar = cp.Parameter((T + 1, n))
+        self.delta = cp.Parameter(nonneg=True)
         self.lo = cp.Parameter(n)
         self.hi = cp.Parameter(n)
         self.end_A = [cp.Parameter((6, 6)) for _ in range(n_arms)]
@@ -153,7 +155,7 @@ class _Program:
             self.lo <= Q,
             self.hi >= Q,
             cp.abs(Q[1:] - Q[:-1]) <= np.ones((T, 1)) @ vstep.reshape(1, n),
-            cp.abs(Q - self.qbar) <= settings.trust_region,
+            cp.abs(Q - self.qbar) <= self.delta,
         ]
         for a in range(n_arms):
             sl = slice(6 * a, 6 * a + 6)
@@ -534,12 +536,17 @@ def _initial(spec: SegmentSpec, obstacles) -> np.ndarray:
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
         via = Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)
-        # Seeded halfway between the waypoints' joints; a solution on another IK branch would
-        # make the guess swing its wrist, so it is kept only if it stays near that seed.
+        # Seeded halfway between the waypoints' joints (and at them); a solution on another IK
+        # branch would make the guess swing its wrist, so the one nearest halfway is kept.
         mid = (knots.get(k, start) + knots.get(T - k, goal)) / 2
-        res = solve_ik(am.arm, *hand_goal(via), seed=mid)
-        if res.ok and np.max(np.abs(np.array(res.q) - mid)) < 0.6:
-            knots[T // 2] = np.array(res.q)
+        best = None
+        for seed in (mid, knots.get(k, start), knots.get(T - k, goal)):
+            res = solve_ik(am.arm, *hand_goal(via), seed=seed)
+            dev = float(np.max(np.abs(np.array(res.q) - mid)))
+            if res.ok and dev < 1.2 and (best is None or dev < best[0]):
+                best = (dev, np.array(res.q))
+        if best is not None:
+            knots[T // 2] = best[1]
         ts = sorted(knots)
         for j in range(6):
             Q[:, dofs[j]] = np.interp(np.arange(T + 1), ts, [knots[t][j] for t in ts])
@@ -599,7 +606,13 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         prog.P.value = np.vstack(Ps)
         prog.p.value = np.concatenate(ps)
         prog.qbar.value = Qfull[:, dofs]
-        status = prog.solve()
+        # A guess far from feasible (e.g. too fast for the velocity limits) may need a wider
+        # trust region: widen it up to twice before giving up.
+        for widen in range(3):
+            prog.delta.value = st.trust_region * 3**widen
+            status = prog.solve()
+            if status in ("optimal", "optimal_inaccurate"):
+                break
         if status not in ("optimal", "optimal_inaccurate"):
             reason = f"trajectory program {status} at iteration {it}"
             break
