@@ -195,3 +195,19 @@ def test_with_scene_moves_free_blocks_but_not_held_ones(fig3_two):
     state = with_scene(out.state, settled)
     assert state.scene.block("B").pose == Pose(0.05, 0.025, math.pi / 2)
     assert state.scene.block("R").pose == out.state.scene.block("R").pose
+
+
+def test_motion_command_prints_json_and_draws_keyframes(tmp_path, capsys):
+    import json
+
+    from cogmodel.cli import main
+
+    png = tmp_path / "plan.png"
+    assert main(["motion", "2", "--json", "--png", str(png)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["feasible"] is True and out["reason"] == ""
+    assert out["effort"] > 0 and out["work"] > 0 and out["steps"] == 40
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # bad input: one line naming the option, exit status 2
+    assert main(["motion", "2", "--plan", "min-two-hand"]) == 2
+    assert "--plan" in capsys.readouterr().err
