@@ -2,6 +2,7 @@
 and MCTS time-to-optimum on generated 5- and 6-block problems.
 
     python benchmarks/bench_planner.py [--problems PATH] [--nodes N] [--iterations N] [--sets ...]
+        [--fix-rule final|relative]
 
 Prints, per problem and plan set, the numbers of one- and two-hand solutions, the smallest s of
 each, the length bound reached, whether enumeration completed within the node budget, the
@@ -16,12 +17,12 @@ import argparse
 import time
 
 from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
-from cogmodel.symbolic import PLAN_SETS, Budget, shortest_length, solve, world
+from cogmodel.symbolic import FIX_RULES, PLAN_SETS, Budget, shortest_length, solve, world
 from cogmodel.symbolic.examples import tower_problem
 
 
-def enumerate_all(problems, plan_set: str, budget: Budget) -> dict:
-    print(f"\n== enumeration, {plan_set} set, node budget {budget.nodes}")
+def enumerate_all(problems, plan_set: str, budget: Budget, fix_rule: str) -> dict:
+    print(f"\n== enumeration, {plan_set} set, {fix_rule} fix rule, node budget {budget.nodes}")
     print(
         f"{'prob':>4} {'n_one':>6} {'n_two':>6} {'s_one':>5} {'s_two':>5} {'bound':>5} "
         f"{'complete':>8} {'nodes':>8} {'cpu_s':>7}"
@@ -29,7 +30,7 @@ def enumerate_all(problems, plan_set: str, budget: Budget) -> dict:
     out, total, incomplete = {}, 0.0, []
     for p in problems:
         cpu = time.process_time()
-        sols = solve(p, plan_set, budget=budget)  # type: ignore[arg-type]
+        sols = solve(p, plan_set, budget=budget, fix_rule=fix_rule)  # type: ignore[arg-type]
         dt = time.process_time() - cpu
         total += dt
         st = sols.stats
@@ -49,7 +50,9 @@ def enumerate_all(problems, plan_set: str, budget: Budget) -> dict:
     return out
 
 
-def mcts_versus_enumeration(problems, plan_set: str, exact: dict, iterations: int) -> None:
+def mcts_versus_enumeration(
+    problems, plan_set: str, exact: dict, iterations: int, fix_rule: str
+) -> None:
     print(f"\n== MCTS ({iterations} iterations, seed 0) vs enumeration, {plan_set} set")
     cpu = time.process_time()
     missed = []
@@ -57,7 +60,14 @@ def mcts_versus_enumeration(problems, plan_set: str, exact: dict, iterations: in
         sols = exact[p.id]
         s_min = sols.plans[0].makespan
         optimal = {x.steps for x in sols.plans if x.makespan == s_min}
-        found = solve(p, plan_set, method="mcts", seed=0, budget=Budget(iterations=iterations))  # type: ignore[arg-type]
+        found = solve(
+            p,
+            plan_set,
+            method="mcts",
+            seed=0,
+            budget=Budget(iterations=iterations),
+            fix_rule=fix_rule,
+        )  # type: ignore[arg-type]
         if not optimal <= {x.steps for x in found.plans}:
             missed.append(p.id)
     print(
@@ -66,15 +76,22 @@ def mcts_versus_enumeration(problems, plan_set: str, exact: dict, iterations: in
     )
 
 
-def time_to_optimum(n: int, plan_set: str = "efficient") -> None:
+def time_to_optimum(n: int, fix_rule: str, plan_set: str = "efficient") -> None:
     p = tower_problem(n)
     cpu = time.process_time()
-    best, _ = shortest_length(world(p), plan_set)  # type: ignore[arg-type]
+    best, _ = shortest_length(world(p, fix_rule=fix_rule), plan_set)  # type: ignore[arg-type]
     bfs = time.process_time() - cpu
     iterations = 50
     while True:
         cpu = time.process_time()
-        found = solve(p, plan_set, method="mcts", seed=0, budget=Budget(iterations=iterations))  # type: ignore[arg-type]
+        found = solve(
+            p,
+            plan_set,
+            method="mcts",
+            seed=0,
+            budget=Budget(iterations=iterations),
+            fix_rule=fix_rule,
+        )  # type: ignore[arg-type]
         dt = time.process_time() - cpu
         shortest = min((len(x.steps) for x in found.plans), default=None)
         if shortest == best or iterations >= 25_600:
@@ -93,15 +110,16 @@ def main() -> None:
     parser.add_argument("--nodes", type=int, default=Budget().nodes)
     parser.add_argument("--iterations", type=int, default=Budget().iterations)
     parser.add_argument("--sets", nargs="+", choices=PLAN_SETS, default=list(PLAN_SETS))
+    parser.add_argument("--fix-rule", choices=FIX_RULES, default="final")
     args = parser.parse_args()
     problems = load_problems(args.problems).problems
     budget = Budget(nodes=args.nodes)
     for plan_set in args.sets:
-        exact = enumerate_all(problems, plan_set, budget)
-        mcts_versus_enumeration(problems, plan_set, exact, args.iterations)
+        exact = enumerate_all(problems, plan_set, budget, args.fix_rule)
+        mcts_versus_enumeration(problems, plan_set, exact, args.iterations, args.fix_rule)
     print("\n== MCTS time-to-optimum on generated tower problems (efficient set)")
     for n in (5, 6):
-        time_to_optimum(n)
+        time_to_optimum(n, args.fix_rule)
 
 
 if __name__ == "__main__":

@@ -297,12 +297,16 @@ def test_an_eight_move_one_hand_plan_has_makespan_8() -> None:
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 10**6), plan_set=st.sampled_from(["efficient", "all"]))
-def test_random_solutions_schedule_consistently(seed: int, plan_set: str) -> None:
+@given(
+    seed=st.integers(0, 10**6),
+    plan_set=st.sampled_from(["efficient", "all"]),
+    fix_rule=st.sampled_from(["final", "relative"]),
+)
+def test_random_solutions_schedule_consistently(seed: int, plan_set: str, fix_rule: str) -> None:
     """Random walks to the goal on a 4-block problem: no hand or block does two things at one
     timestamp, one-hand plans are sequential, and the schedule survives a replay."""
     rng = random.Random(seed)
-    w = world(tower_problem(4))
+    w = world(tower_problem(4), fix_rule=fix_rule)  # type: ignore[arg-type]
     state, moves, seen = w.start, [], {symmetric_key(w.start)}
     while not is_goal(state) and len(moves) < 40:
         options = [
@@ -330,3 +334,40 @@ def test_random_solutions_schedule_consistently(seed: int, plan_set: str) -> Non
     if plan.one_hand:
         assert plan.makespan == len(moves)
     assert schedule(w, linearize(w, plan)) == plan
+
+
+FIG3C = [
+    grasp("R", R),
+    place("R", "table", R),
+    grasp("Y", R),
+    place("Y", "table", R),
+    grasp("R", R),
+    fix("R", "Y", R),
+    grasp("Y", R),
+    fix("Y", "B", R),
+]
+FIG3D = [grasp("R", R), fix("R", "Y", R), grasp("Y", R), fix("Y", "B", R)]
+
+
+def test_relative_fix_rule_accepts_the_plans_of_figure_3c_and_3d() -> None:
+    p = figure3_problem()
+    strict, paper = world(p), world(p, fix_rule="relative")
+    c, d = schedule(paper, FIG3C), schedule(paper, FIG3D)
+    assert c.makespan == 8 and c.one_hand
+    assert d.makespan == 4 and d.multi_block_moves == 1
+    assert d.steps[2].move.carried == ("R",)  # R, fixed on Y, rides along with Y
+    assert schedule(paper, FIG3B).makespan == 2
+    with pytest.raises(PlanningError, match="target support Y is not fixed"):
+        schedule(strict, FIG3D)
+    sols = solve(p, "efficient", fix_rule="relative")
+    assert canonical(d, paper.hands) in sols.one_hand
+    with pytest.raises(PlanningError, match="unknown fix rule"):
+        world(p, fix_rule="loose")  # type: ignore[arg-type]
+
+
+def test_relative_rule_keeps_a_fixed_block_from_being_grasped() -> None:
+    w = world(figure3_problem(), fix_rule="relative")
+    state = w.start
+    for move in FIG3D[:2]:
+        state, _ = apply(w, state, move)
+    assert not applicable(w, state, grasp("R", L))

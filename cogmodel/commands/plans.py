@@ -8,7 +8,7 @@ import sys
 
 from cogmodel.errors import CogmodelError
 from cogmodel.scene import DEFAULT_PROBLEMS, Problem, load_problems
-from cogmodel.symbolic import PLAN_SETS, Budget, Plan, SolutionSet, solve
+from cogmodel.symbolic import FIX_RULES, PLAN_SETS, Budget, Plan, SolutionSet, solve
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,6 +27,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="problem file (default: the paper's set, problems/paper.toml)",
     )
     parser.add_argument("--method", choices=("enumerate", "mcts"), default="enumerate")
+    parser.add_argument(
+        "--fix-rule",
+        choices=FIX_RULES,
+        default="final",
+        help="final: Fix only onto final supports (default); relative: the paper's Fig. 3C/D",
+    )
     parser.add_argument("--seed", type=int, default=0, help="MCTS seed")
     defaults = Budget()
     parser.add_argument("--nodes", type=int, default=defaults.nodes, help="search node budget")
@@ -101,7 +107,14 @@ def run(args: argparse.Namespace) -> int:
     budget = Budget(nodes=args.nodes, seconds=args.seconds, iterations=args.iterations)
 
     def solutions(problem: Problem, plan_set: str) -> SolutionSet:
-        sols = solve(problem, plan_set, args.method, seed=args.seed, budget=budget)  # type: ignore[arg-type]
+        sols = solve(
+            problem,
+            plan_set,  # type: ignore[arg-type]
+            args.method,
+            seed=args.seed,
+            budget=budget,
+            fix_rule=args.fix_rule,
+        )
         _note_incomplete(sols)
         return sols
 

@@ -12,8 +12,10 @@ from cogmodel.symbolic.search import (
     solve,
 )
 from cogmodel.symbolic.state import (
+    FIX_RULES,
     FIXED,
     PLAN_SETS,
+    FixRule,
     PlanningError,
     PlanSet,
     State,
@@ -29,9 +31,11 @@ from cogmodel.symbolic.state import (
 
 __all__ = [
     "FIXED",
+    "FIX_RULES",
     "HANDS",
     "PLAN_SETS",
     "Budget",
+    "FixRule",
     "Move",
     "Plan",
     "PlanSet",

@@ -45,8 +45,13 @@ from cogmodel.symbolic.state import (
 
 def _frees(w: World, pre: Entry, z: int, later: Move) -> bool:
     """Whether grasping block z (in entry ``pre``) frees the place the later Place/Fix uses."""
+    if pre[0] != "r":
+        return False  # a fixed passenger only leaves the top of the block it rides on
     obj = w.index[later.obj]
     if later.kind == "fix":
+        base = w.single_support(obj) if w.fix_rule == "relative" else None
+        if base is not None and w.names[base] in pre[1]:
+            return pre[2] == 2 or (z, obj) in w.rel_conflicts
         return occupies(w, pre, z, obj)
     return later.support != TABLE and later.support in pre[1]
 

@@ -41,6 +41,7 @@ from cogmodel.symbolic.plan import HANDS, Move, Plan
 from cogmodel.symbolic.schedule import Scheduler, canonical, schedule
 from cogmodel.symbolic.state import (
     PLAN_SETS,
+    FixRule,
     PlanningError,
     PlanSet,
     State,
@@ -334,11 +335,15 @@ def solve(
     seed: int = 0,
     budget: Budget = Budget(),
     patience: int = 1,
+    fix_rule: FixRule = "final",
 ) -> SolutionSet:
-    """The solution set of a problem (cached in memory by the problem's content and settings)."""
+    """The solution set of a problem (cached in memory by the problem's content and settings).
+
+    ``fix_rule``: ``final`` (default; Fix only onto final supports) or ``relative`` (the paper's
+    reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.state`)."""
     if plan_set not in PLAN_SETS:
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
-    w = world(problem, tuple(hands))
+    w = world(problem, tuple(hands), fix_rule)
     if method == "enumerate":
         plans, stats = enumerate_solutions(w, plan_set, budget, patience)
     elif method == "mcts":

@@ -29,6 +29,13 @@ Which hand holds what follows from the entries. Rules (the lead's decisions, see
   ``support`` is the first block among the target supports (the block leaned on, one pier of a
   bridge), else ``table``. Passengers that rode rigidly on ``obj`` since the start and thereby
   arrive at their own target pose (a whole tower moved at once) become fixed with it.
+* The ``relative`` Fix rule (``fix_rule="relative"``) reads the paper literally instead: its
+  world is a linked list of objects placed relative to their parents, and Fig. 3C/D fix R onto Y
+  while Y is still to be moved (then carry R along with Y). Under it, a block whose only target
+  support is a block S may be fixed onto S wherever S is, as long as no hand holds S and the place
+  on S is free; the fixed block then rides along when S moves, and is never grasped again. A
+  block already at its target pose relative to such a support counts as fixed from the start.
+  Targets on the table or on several supports (leaning, bridges) still need final supports.
 * Free places. The table has the designated spots and free area beside them; a non-final
   placement on the table goes to a parking place in that free area, which never overlaps a target
   place and always has room (so all parked table positions are one symbolic place). A target place
@@ -60,6 +67,8 @@ from cogmodel.symbolic.plan import HANDS, Move
 
 PlanSet = Literal["efficient", "all"]
 PLAN_SETS: tuple[str, ...] = ("efficient", "all")
+FixRule = Literal["final", "relative"]
+FIX_RULES: tuple[str, ...] = ("final", "relative")
 
 Entry = tuple
 State = tuple[Entry, ...]
@@ -80,7 +89,8 @@ class World:
     judges whether that is stable). ``conflicts`` holds pairs ``(z, obj)`` of block indices: block
     z at its initial pose overlaps obj's target outline. ``rigid_lands`` holds pairs ``(x, obj)``:
     a passenger x carried rigidly on obj from x's initial pose lands on x's target pose when obj
-    is fixed.
+    is fixed. ``fix_rule`` and ``rel_conflicts`` (pairs ``(z, obj)``: z at its initial pose on
+    obj's support overlaps obj's target place on that support) serve the ``relative`` Fix rule.
     """
 
     problem: int
@@ -91,6 +101,8 @@ class World:
     conflicts: frozenset[tuple[int, int]]
     rigid_lands: frozenset[tuple[int, int]]
     start: State
+    fix_rule: FixRule = "final"
+    rel_conflicts: frozenset[tuple[int, int]] = frozenset()
 
     @cached_property
     def index(self) -> dict[str, int]:
@@ -102,6 +114,11 @@ class World:
         return tuple(
             frozenset(self.index[s] for s in sup if s != TABLE) for sup in self.target_supports
         )
+
+    def single_support(self, i: int) -> int | None:
+        """The block i rests on in the target if that is its only support, else None."""
+        sup = self.target_supports[i]
+        return self.index[sup[0]] if len(sup) == 1 and sup[0] != TABLE else None
 
     def fix_support(self, i: int) -> str:
         """The support named in Fix(obj, support, hand): the first block support, else table."""
@@ -160,14 +177,17 @@ def world_from_scene(
     held: Mapping[str, str] | None = None,
     fixed: Collection[str] | None = None,
     problem: int = 0,
+    fix_rule: FixRule = "final",
 ) -> World:
     """The world of re-arranging ``scene`` into ``target``; its ``start`` state reads ``scene``.
 
     ``held`` maps hand names to the block each holds (blocks resting on a held block ride in that
     hand). ``fixed`` names the blocks already final; each must be at its target pose on its target
     supports. Without ``fixed``, every block in place (pose and supports match, supports in place)
-    counts as fixed -- the rule for a problem's initial scene.
+    counts as fixed -- the rule for a problem's initial scene. ``fix_rule``: see the module notes.
     """
+    if fix_rule not in FIX_RULES:
+        raise PlanningError(f"unknown fix rule {fix_rule!r} (choose from {', '.join(FIX_RULES)})")
     if len(set(hands)) != len(hands) or not hands:
         raise PlanningError(f"hands must be distinct names, got {hands!r}")
     held = dict(held or {})
@@ -186,14 +206,48 @@ def world_from_scene(
     if len(set(held.values())) != len(held):
         raise PlanningError(f"held: a block cannot be in two hands: {held!r}")
 
-    def in_place(n: str) -> bool:
-        return set(supports[n]) == set(tsupports[n]) and _poses_match(
-            scene.block(n), target.block(n), tol.position, tol.angle
+    blocks = {n: scene.block(n) for n in names}
+    goals = {n: target.block(n) for n in names}
+    conflicts, lands, rel_conflicts = set(), set(), set()
+    for i, z in enumerate(names):
+        for j, o in enumerate(names):
+            if i == j:
+                continue
+            if contact(blocks[z].corners(), goals[o].corners()).gap < -tol.contact:
+                conflicts.add((i, j))
+            turn = goals[o].pose.angle - blocks[o].pose.angle
+            for t in (turn, turn + math.pi):
+                moved = _carried_pose(blocks[z], blocks[o], goals[o], t)
+                if _poses_match(moved, goals[z], tol.position, tol.angle):
+                    lands.add((i, j))
+    for j, o in enumerate(names):
+        if len(tsupports[o]) != 1 or tsupports[o][0] == TABLE:
+            continue
+        base = tsupports[o][0]
+        turn = blocks[base].pose.angle - goals[base].pose.angle
+        # o's target place carried back onto its support's current pose (the upright way).
+        place = max(
+            (_carried_pose(goals[o], goals[base], blocks[base], t) for t in (turn, turn + math.pi)),
+            key=lambda b: b.pose.z,
         )
+        for i, z in enumerate(names):
+            if i != j and contact(blocks[z].corners(), place.corners()).gap < -tol.contact:
+                rel_conflicts.add((i, j))
+
+    def relative(n: str) -> bool:
+        """Whether n is fixed relative to a single block support (the relative rule)."""
+        return fix_rule == "relative" and len(tsupports[n]) == 1 and tsupports[n][0] != TABLE
+
+    def in_place(n: str) -> bool:
+        if set(supports[n]) != set(tsupports[n]):
+            return False
+        if relative(n):
+            return (names.index(n), names.index(tsupports[n][0])) in lands
+        return _poses_match(blocks[n], goals[n], tol.position, tol.angle)
 
     def settled(n: str, final: set[str]) -> bool:
         """Whether n's supports outside its mutual group are the table or final."""
-        return all(s == TABLE or s in final or s in groups[n] for s in tsupports[n])
+        return relative(n) or all(s == TABLE or s in final or s in groups[n] for s in tsupports[n])
 
     if fixed is None:
         final: set[str] = set()
@@ -216,7 +270,7 @@ def world_from_scene(
                 raise PlanningError(f"fixed: block {n!r} is held, so it cannot be final")
             if not in_place(n):
                 raise PlanningError(f"fixed: block {n!r} is not at its target pose and supports")
-            for s in tsupports[n]:
+            for s in [] if relative(n) else tsupports[n]:
                 if s in held.values():
                     raise PlanningError(f"fixed: block {n!r} rests on held block {s!r}")
                 if s != TABLE and s not in final:
@@ -231,22 +285,6 @@ def world_from_scene(
             start.append(("h", hand_of[n]))
         else:
             start.append(("r", supports[n], 0))
-
-    blocks = {n: scene.block(n) for n in names}
-    goals = {n: target.block(n) for n in names}
-    conflicts = set()
-    lands = set()
-    for i, z in enumerate(names):
-        for j, o in enumerate(names):
-            if i == j:
-                continue
-            if contact(blocks[z].corners(), goals[o].corners()).gap < -tol.contact:
-                conflicts.add((i, j))
-            turn = goals[o].pose.angle - blocks[o].pose.angle
-            for t in (turn, turn + math.pi):
-                moved = _carried_pose(blocks[z], blocks[o], goals[o], t)
-                if _poses_match(moved, goals[z], tol.position, tol.angle):
-                    lands.add((i, j))
     return World(
         problem=problem,
         names=names,
@@ -259,12 +297,16 @@ def world_from_scene(
         conflicts=frozenset(conflicts),
         rigid_lands=frozenset(lands),
         start=tuple(start),
+        fix_rule=fix_rule,
+        rel_conflicts=frozenset(rel_conflicts),
     )
 
 
-def world(problem: Problem, hands: tuple[str, ...] = HANDS) -> World:
+def world(problem: Problem, hands: tuple[str, ...] = HANDS, fix_rule: FixRule = "final") -> World:
     """The world of a problem, starting from its initial scene."""
-    return world_from_scene(problem.initial, problem.target, hands, problem=problem.id)
+    return world_from_scene(
+        problem.initial, problem.target, hands, problem=problem.id, fix_rule=fix_rule
+    )
 
 
 def symmetric_key(state: State) -> tuple:
@@ -296,7 +338,8 @@ def load(w: World, state: State, i: int) -> list[int]:
     while grew:
         grew = False
         for j, e in enumerate(state):
-            if e[0] == "r" and j not in out and j != i and all(s in names for s in e[1]):
+            on = w.target_supports[j] if e == FIXED else e[1]
+            if e[0] != "h" and j not in out and j != i and all(s in names for s in on):
                 out.append(j)
                 names.add(w.names[j])
                 grew = True
@@ -331,12 +374,51 @@ def occupies(w: World, entry: Entry, z: int, obj: int) -> bool:
     return any(s in targets for s in entry[1])
 
 
+def final_blocks(w: World, state: State) -> set[int]:
+    """Blocks at their target pose for good: fixed, on supports that are final too (under the
+    ``final`` rule that is every fixed block; under ``relative`` a fixed block may sit on a
+    support that will still move)."""
+    final = {i for i, e in enumerate(state) if e == FIXED}
+    shrunk = True
+    while shrunk:
+        shrunk = False
+        for i in list(final):
+            if not w.needs[i] <= final and w.single_support(i) is not None:
+                final.discard(i)
+                shrunk = True
+    return final
+
+
 def _fix_blocked(w: World, state: State, i: int, riding: list[int]) -> str | None:
+    base = w.single_support(i) if w.fix_rule == "relative" else None
+    if base is not None:
+        return _relative_fix_blocked(w, state, i, riding, base)
+    final = final_blocks(w, state) if w.fix_rule == "relative" else None
     for s in w.needs[i]:
-        if state[s] != FIXED:
+        if state[s] != FIXED or (final is not None and s not in final):
             return f"its target support {w.names[s]} is not fixed"
     for z, e in enumerate(state):
         if z != i and z not in riding and occupies(w, e, z, i):
+            return f"its target place is taken by {w.names[z]}"
+    return None
+
+
+def _relative_fix_blocked(
+    w: World, state: State, i: int, riding: list[int], base: int
+) -> str | None:
+    """The relative rule for a block with one block support: fix it onto that support wherever
+    the support is, as long as no hand holds the support and the place on it is free."""
+    name = w.names[base]
+    if base in _in_hands(w, state):
+        return f"its target support {name} is held or rides on a held block"
+    absolute = base in final_blocks(w, state)
+    for z, e in enumerate(state):
+        if z == i or z in riding or e[0] != "r":
+            continue
+        if name in e[1]:
+            if e[2] == 2 or (z, i) in w.rel_conflicts:
+                return f"its target place on {name} is taken by {w.names[z]}"
+        elif absolute and occupies(w, e, z, i):
             return f"its target place is taken by {w.names[z]}"
     return None
 
@@ -409,7 +491,8 @@ def apply_unchecked(w: World, state: State, move: Move) -> tuple[State, Move]:
             new[j] = ("r", tuple(s for s in e[1] if s not in moving), 2)
     if move.kind == "grasp":
         for j in riding:
-            new[j] = ("r", state[j][1], max(state[j][2], 1))
+            if state[j] != FIXED:
+                new[j] = ("r", state[j][1], max(state[j][2], 1))
         new[i] = ("h", k)
         return tuple(new), Move("grasp", move.obj, move.hand, None, carried)
     if move.kind == "place":
