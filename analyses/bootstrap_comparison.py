@@ -28,6 +28,7 @@ def main() -> None:
     parser.add_argument("--problems", default=str(DEFAULT_PROBLEMS))
     parser.add_argument("--data", default=str(DEFAULT_DATA))
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--cache-dir", help="prediction cache (default: .cache/cogmodel)")
     args = parser.parse_args()
 
     problem_set = load_problems(args.problems)
@@ -35,7 +36,9 @@ def main() -> None:
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
     names = [args.variant_a, args.variant_b]
-    preds = predict(problems, [preset(n) for n in names], n_jobs=args.jobs)
+    preds = predict(
+        problems, [preset(n) for n in names], n_jobs=args.jobs, cache_dir=args.cache_dir
+    )
     result = analyse(
         preds,
         data,

@@ -27,6 +27,7 @@ def main() -> None:
     parser.add_argument("--problems", default=str(DEFAULT_PROBLEMS))
     parser.add_argument("--data", default=str(DEFAULT_DATA))
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--cache-dir", help="prediction cache (default: .cache/cogmodel)")
     parser.add_argument("--csv", help="also write the fits table here")
     args = parser.parse_args()
 
@@ -34,7 +35,9 @@ def main() -> None:
     data = load_human_data(args.data, problem_set)
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
-    preds = predict(problems, [preset(n) for n in args.variants], n_jobs=args.jobs)
+    preds = predict(
+        problems, [preset(n) for n in args.variants], n_jobs=args.jobs, cache_dir=args.cache_dir
+    )
     result = analyse(preds, data, n_samples=args.samples, seed=args.seed, progress=True)
     print(comparison_markdown(result))
     if result.comparisons:

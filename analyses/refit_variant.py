@@ -26,13 +26,16 @@ def main() -> None:
     parser.add_argument("--method", choices=METHODS, default="ml")
     parser.add_argument("--fit-lapse", action="store_true")
     parser.add_argument("--jobs", type=int, default=1)
+    parser.add_argument("--cache-dir", help="prediction cache (default: .cache/cogmodel)")
     args = parser.parse_args()
 
     problem_set = load_problems(args.problems)
     data = load_human_data(args.data, problem_set)
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
-    preds = predict(problems, [preset(args.variant)], n_jobs=args.jobs)[args.variant]
+    preds = predict(problems, [preset(args.variant)], n_jobs=args.jobs, cache_dir=args.cache_dir)[
+        args.variant
+    ]
     for name, obs in experiments(data).items():
         if args.experiment and name != args.experiment:
             continue
