@@ -88,5 +88,5 @@ def test_mcts_finds_every_minimal_makespan_solution(problems, plan_set) -> None:
         exact = solve(p, plan_set, budget=Budget(nodes=100_000))
         s_min = exact.plans[0].makespan
         optimal = {x.steps for x in exact.plans if x.makespan == s_min}
-        found = solve(p, plan_set, method="mcts", seed=0, budget=Budget(iterations=4000))
+        found = solve(p, plan_set, method="mcts", seed=0)
         assert optimal <= {x.steps for x in found.plans}, p.id

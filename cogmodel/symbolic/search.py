@@ -20,8 +20,10 @@ state counts as repeated by :func:`~cogmodel.symbolic.state.symmetric_key`: up t
 hands and ignoring what is known of a resting block's exact pose.
 
 MCTS (UCT, as in the paper) grows a tree over move sequences; each iteration selects by UCB1,
-expands one move and finishes with a uniformly random roll-out (no repeated states, at most
-``Budget.max_length`` moves). A roll-out that reaches the goal scores ``1 / makespan`` (plus a
+expands one move and finishes with a random roll-out (no repeated states, at most
+``Budget.max_length`` moves; when a Fix is available it is taken with probability ``fix_bias``,
+else the move is uniform over all legal ones -- uniform roll-outs in the "all" set rarely reach
+the goal). A roll-out that reaches the goal scores ``1 / makespan`` (plus a
 small tie-break for fewer moves) and its schedule joins the solutions found. Seeded; budgeted in
 iterations and seconds.
 """
@@ -66,7 +68,7 @@ class Budget:
     nodes: int = 300_000
     seconds: float = 600.0
     max_length: int = 24
-    iterations: int = 4000
+    iterations: int = 10_000
 
 
 @dataclass(frozen=True)
@@ -224,7 +226,12 @@ class _Node:
 
 
 def mcts_solutions(
-    w: World, plan_set: PlanSet, budget: Budget, seed: int = 0, exploration: float = 1.0
+    w: World,
+    plan_set: PlanSet,
+    budget: Budget,
+    seed: int = 0,
+    exploration: float = 1.0,
+    fix_bias: float = 0.5,
 ) -> tuple[list[Plan], SearchStats]:
     """UCT search; returns every distinct solution met in the tree or in roll-outs."""
     rng = random.Random(seed)
@@ -276,7 +283,7 @@ def mcts_solutions(
             moves.append(move)
             node = child
             trail.append(node)
-        # Roll-out: uniformly random moves without repeated states.
+        # Roll-out: random moves without repeated states, a Fix preferred with prob. fix_bias.
         state, opened = node.state, node.opened
         r = 0.0
         while True:
@@ -288,6 +295,9 @@ def mcts_solutions(
             opts = options(state, opened, path)
             if not opts:
                 break
+            fixes = [o for o in opts if o[0].kind == "fix"]
+            if fixes and rng.random() < fix_bias:
+                opts = fixes
             move, state, key, opens = opts[rng.randrange(len(opts))]
             opened = max(opened, opens)
             path.add(key)
