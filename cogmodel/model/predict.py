@@ -20,7 +20,7 @@ from pathlib import Path
 import joblib
 import numpy as np
 
-from cogmodel.cache import Cache, code_fingerprint
+from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
@@ -39,13 +39,22 @@ def mode_of(variant: Variant) -> Mode:
     return Mode(variant.physics.engine, variant.needs_geometry)
 
 
-def _solutions(problem: Problem, which: str, cache: Cache) -> SolutionSet:
-    return cache.get_or_compute(
-        "solutions",
-        (problem, which),
-        lambda: solve(problem, plan_set=which),  # type: ignore[arg-type]
-        code_fingerprint("cogmodel.scene", "cogmodel.symbolic"),
+def _solutions_key(problem: Problem, which: str) -> str:
+    return content_key(
+        "solutions", (problem, which), code_fingerprint("cogmodel.scene", "cogmodel.symbolic")
     )
+
+
+def _outcomes_key(problem: Problem, which: str, mode: Mode, settings: RolloutSettings) -> str:
+    code = code_fingerprint(
+        "cogmodel.scene",
+        "cogmodel.symbolic",
+        "cogmodel.geometry",
+        "cogmodel.physics",
+        "cogmodel.model.outcome",
+        "cogmodel.model.rollout",
+    )
+    return content_key("outcomes", (problem, which, mode, settings), code)
 
 
 @dataclass(frozen=True)
@@ -64,24 +73,47 @@ def problem_outcomes(
 ) -> ProblemResult:
     """The outcomes of every plan of ``problem`` for each (plan set, mode) in ``needs``."""
     rollouts = Rollouts(problem, cache, settings)
-    code = code_fingerprint(
-        "cogmodel.scene",
-        "cogmodel.symbolic",
-        "cogmodel.geometry",
-        "cogmodel.physics",
-        "cogmodel.model.outcome",
-        "cogmodel.model.rollout",
-    )
-    solutions = {which: _solutions(problem, which, cache) for which, _ in needs}
-    outcomes: ProblemOutcomes = {}
-    for which, mode in needs:
-        outcomes[which, mode] = cache.get_or_compute(
-            "outcomes",
-            (problem, which, mode, settings),
-            lambda w=which, m=mode: tuple(rollouts.outcome(p, m) for p in solutions[w].plans),
-            code,
+    solutions: dict[str, SolutionSet] = {
+        which: cache.get_or_compute_key(
+            _solutions_key(problem, which),
+            lambda w=which: solve(problem, plan_set=w),  # type: ignore[misc]
         )
+        for which, _ in needs
+    }
+    outcomes: ProblemOutcomes = {
+        (which, mode): cache.get_or_compute_key(
+            _outcomes_key(problem, which, mode, settings),
+            lambda w=which, m=mode: tuple(rollouts.outcome(p, m) for p in solutions[w].plans),
+        )
+        for which, mode in needs
+    }
     return ProblemResult({w: s.stats for w, s in solutions.items()}, outcomes)
+
+
+def cached_result(
+    problem: Problem,
+    needs: Sequence[tuple[str, Mode]],
+    cache: Cache,
+    settings: RolloutSettings,
+) -> ProblemResult | None:
+    """The problem's result if every piece of it is in the cache (and sound), else None.
+
+    Checked in the calling process, so a warm run starts no worker at all.
+    """
+    if not cache.enabled:
+        return None
+    searches, outcomes = {}, {}
+    for which in dict.fromkeys(w for w, _ in needs):
+        found, solutions = cache.load(_solutions_key(problem, which))
+        if not found:
+            return None
+        searches[which] = solutions.stats
+    for which, mode in needs:
+        found, value = cache.load(_outcomes_key(problem, which, mode, settings))
+        if not found:
+            return None
+        outcomes[which, mode] = value
+    return ProblemResult(searches, outcomes)
 
 
 @dataclass(frozen=True)
@@ -140,8 +172,13 @@ def run_model(
     settings = settings or RolloutSettings()
     cache = Cache(Path(cache_dir), enabled=use_cache) if cache_dir else Cache(enabled=use_cache)
     needs = tuple(dict.fromkeys((v.plan_set.which, mode_of(v)) for v in variants))
-    jobs = (joblib.delayed(problem_outcomes)(p, needs, cache, settings) for p in problems)
-    results = _on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n_jobs)(jobs)
+    results = [cached_result(p, needs, cache, settings) for p in problems]
+    todo = [p for p, r in zip(problems, results, strict=True) if r is None]
+    if todo:
+        jobs = (joblib.delayed(problem_outcomes)(p, needs, cache, settings) for p in todo)
+        n = min(n_jobs, len(todo)) if n_jobs > 0 else n_jobs
+        done = iter(_on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n)(jobs))
+        results = [r if r is not None else next(done) for r in results]
     outcomes = {p.id: r.outcomes for p, r in zip(problems, results, strict=True)}
     searches = {
         (p.id, w): stats
