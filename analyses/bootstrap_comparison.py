@@ -30,6 +30,8 @@ def main() -> None:
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--cache-dir", help="prediction cache (default: .cache/cogmodel)")
     args = parser.parse_args()
+    if args.variant_a == args.variant_b:
+        parser.error("compare two different variants")
 
     problem_set = load_problems(args.problems)
     data = load_human_data(args.data, problem_set)
