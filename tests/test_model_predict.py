@@ -20,7 +20,7 @@ from cogmodel.model.predict import (
 )
 from cogmodel.scene import ProblemSet, load_problems
 from cogmodel.symbolic.search import solve
-from cogmodel.variants import SYMBOLIC_EFFICIENT, FullCost, MeanRule, predict
+from cogmodel.variants import SYMBOLIC_EFFICIENT, FullCost, MeanRule, PlanSet, predict
 
 # Problems whose efficient plan sets are small: the planner alone answers in well under a second.
 SMALL = (2, 4, 5, 7, 8, 34)
@@ -151,3 +151,13 @@ def test_dask_local_cluster_gives_the_same(problems: list, tmp_path: Path) -> No
     for name in local.predictions:
         assert local.predictions[name].solutions == remote.predictions[name].solutions
     assert list((tmp_path / "b").rglob("*.pkl"))  # the worker wrote the shared cache
+
+
+def test_planner_parameters_are_part_of_the_plan_set(problems: list, tmp_path: Path) -> None:
+    relative = PlanSet("efficient", fix_rule="relative")
+    assert relative != SYMBOLIC_EFFICIENT.plan_set
+    variant = SYMBOLIC_EFFICIENT.swap("symbolic-efficient-relative", plan_set=relative)
+    preds = predict(problems, [SYMBOLIC_EFFICIENT, variant], cache_dir=tmp_path)
+    for p, sol in zip(problems, preds[variant.name].solutions, strict=True):
+        plans = solve(p, "efficient", fix_rule="relative").plans
+        assert sol.cost == tuple(float(q.makespan) for q in plans)

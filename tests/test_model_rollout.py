@@ -33,7 +33,7 @@ def run(problem_set: ProblemSet, tmp_path_factory: pytest.TempPathFactory) -> Mo
 def outcomes(run: ModelRun, problem: int, variant=FULL_EFFICIENT):
     from cogmodel.model.predict import mode_of
 
-    return run.outcomes[problem][variant.plan_set.which, mode_of(variant)]
+    return run.outcomes[problem][variant.plan_set, mode_of(variant)]
 
 
 def test_problem_7_no_one_hand_plan_survives(run: ModelRun) -> None:

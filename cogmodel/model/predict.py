@@ -27,25 +27,27 @@ from cogmodel.model.choice import SolutionCosts, VariantPredictions
 from cogmodel.model.costs import FullCost
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.rollout import Mode, Rollouts, RolloutSettings
-from cogmodel.model.variants import Variant
+from cogmodel.model.variants import PlanSet, Variant
 from cogmodel.scene import Problem
-from cogmodel.symbolic.search import SearchStats, SolutionSet, solve
+from cogmodel.symbolic.search import SearchStats, SolutionSet
 
 #: Outcomes of one problem: keyed by (plan set, mode), in the planner's order of solutions.
-ProblemOutcomes = dict[tuple[str, Mode], tuple[PlanOutcome, ...]]
+ProblemOutcomes = dict[tuple[PlanSet, Mode], tuple[PlanOutcome, ...]]
 
 
 def mode_of(variant: Variant) -> Mode:
     return Mode(variant.physics.engine, variant.needs_geometry)
 
 
-def _solutions_key(problem: Problem, which: str) -> str:
+def _solutions_key(problem: Problem, plan_set: PlanSet) -> str:
     return content_key(
-        "solutions", (problem, which), code_fingerprint("cogmodel.scene", "cogmodel.symbolic")
+        "solutions", (problem, plan_set), code_fingerprint("cogmodel.scene", "cogmodel.symbolic")
     )
 
 
-def _outcomes_key(problem: Problem, which: str, mode: Mode, settings: RolloutSettings) -> str:
+def _outcomes_key(
+    problem: Problem, plan_set: PlanSet, mode: Mode, settings: RolloutSettings
+) -> str:
     code = code_fingerprint(
         "cogmodel.scene",
         "cogmodel.symbolic",
@@ -54,45 +56,44 @@ def _outcomes_key(problem: Problem, which: str, mode: Mode, settings: RolloutSet
         "cogmodel.model.outcome",
         "cogmodel.model.rollout",
     )
-    return content_key("outcomes", (problem, which, mode, settings), code)
+    return content_key("outcomes", (problem, plan_set, mode, settings), code)
 
 
 @dataclass(frozen=True)
 class ProblemResult:
     """One problem's job: the planner's searches and the outcomes of their plans per mode."""
 
-    searches: dict[str, SearchStats]
+    searches: dict[PlanSet, SearchStats]
     outcomes: ProblemOutcomes
 
 
 def problem_outcomes(
     problem: Problem,
-    needs: Sequence[tuple[str, Mode]],
+    needs: Sequence[tuple[PlanSet, Mode]],
     cache: Cache,
     settings: RolloutSettings,
 ) -> ProblemResult:
     """The outcomes of every plan of ``problem`` for each (plan set, mode) in ``needs``."""
     rollouts = Rollouts(problem, cache, settings)
-    solutions: dict[str, SolutionSet] = {
-        which: cache.get_or_compute_key(
-            _solutions_key(problem, which),
-            lambda w=which: solve(problem, plan_set=w),  # type: ignore[misc]
-        )
-        for which, _ in needs
+    solutions: dict[PlanSet, SolutionSet] = {
+        ps: cache.get_or_compute_key(_solutions_key(problem, ps), lambda ps=ps: ps.solve(problem))
+        for ps, _ in needs
     }
     outcomes: ProblemOutcomes = {
-        (which, mode): cache.get_or_compute_key(
-            _outcomes_key(problem, which, mode, settings),
-            lambda w=which, m=mode: tuple(rollouts.outcome(p, m) for p in solutions[w].plans),
+        (ps, mode): cache.get_or_compute_key(
+            _outcomes_key(problem, ps, mode, settings),
+            lambda ps=ps, m=mode: tuple(
+                rollouts.outcome(p, m, ps.fix_rule) for p in solutions[ps].plans
+            ),
         )
-        for which, mode in needs
+        for ps, mode in needs
     }
     return ProblemResult({w: s.stats for w, s in solutions.items()}, outcomes)
 
 
 def cached_result(
     problem: Problem,
-    needs: Sequence[tuple[str, Mode]],
+    needs: Sequence[tuple[PlanSet, Mode]],
     cache: Cache,
     settings: RolloutSettings,
 ) -> ProblemResult | None:
@@ -103,16 +104,16 @@ def cached_result(
     if not cache.enabled:
         return None
     searches, outcomes = {}, {}
-    for which in dict.fromkeys(w for w, _ in needs):
-        found, solutions = cache.load(_solutions_key(problem, which))
+    for ps in dict.fromkeys(ps for ps, _ in needs):
+        found, solutions = cache.load(_solutions_key(problem, ps))
         if not found:
             return None
-        searches[which] = solutions.stats
-    for which, mode in needs:
-        found, value = cache.load(_outcomes_key(problem, which, mode, settings))
+        searches[ps] = solutions.stats
+    for ps, mode in needs:
+        found, value = cache.load(_outcomes_key(problem, ps, mode, settings))
         if not found:
             return None
-        outcomes[which, mode] = value
+        outcomes[ps, mode] = value
     return ProblemResult(searches, outcomes)
 
 
@@ -125,10 +126,10 @@ class ModelRun:
     outcomes: dict[int, ProblemOutcomes] = field(repr=False)
     predictions: dict[str, VariantPredictions] = field(repr=False)
     #: The planner's search statistics per (problem, plan set).
-    searches: dict[tuple[int, str], SearchStats] = field(repr=False)
+    searches: dict[tuple[int, PlanSet], SearchStats] = field(repr=False)
 
     @property
-    def incomplete_searches(self) -> tuple[tuple[int, str], ...]:
+    def incomplete_searches(self) -> tuple[tuple[int, PlanSet], ...]:
         """(problem, plan set) whose search ran out of budget: their solution sets are partial."""
         return tuple(k for k, s in self.searches.items() if not s.complete)
 
@@ -171,7 +172,7 @@ def run_model(
         raise CogmodelError("no problems to predict")
     settings = settings or RolloutSettings()
     cache = Cache(Path(cache_dir), enabled=use_cache) if cache_dir else Cache(enabled=use_cache)
-    needs = tuple(dict.fromkeys((v.plan_set.which, mode_of(v)) for v in variants))
+    needs = tuple(dict.fromkeys((v.plan_set, mode_of(v)) for v in variants))
     results = [cached_result(p, needs, cache, settings) for p in problems]
     todo = [p for p, r in zip(problems, results, strict=True) if r is None]
     if todo:
@@ -190,7 +191,7 @@ def run_model(
         v.name: VariantPredictions(
             v.name,
             ids,
-            tuple(_solution_costs(i, v, outcomes[i][v.plan_set.which, mode_of(v)]) for i in ids),
+            tuple(_solution_costs(i, v, outcomes[i][v.plan_set, mode_of(v)]) for i in ids),
             v.choice,
         )
         for v in variants
@@ -260,7 +261,7 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
     for v in run.variants:
         mode = mode_of(v)
         for i in run.problems:
-            for j, o in enumerate(run.outcomes[i][v.plan_set.which, mode]):
+            for j, o in enumerate(run.outcomes[i][v.plan_set, mode]):
                 rows.append(
                     {
                         "problem": i,

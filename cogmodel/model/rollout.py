@@ -35,6 +35,7 @@ from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.state import (
     FIXED,
+    FixRule,
     State,
     World,
     apply,
@@ -113,7 +114,7 @@ def rest_of_plan_fails(
     held = {h: w.names[i] for k, h in enumerate(w.hands) if (i := held_by(state, k)) is not None}
     fixed = [n for n, e in zip(w.names, state, strict=True) if e == FIXED]
     try:
-        w2 = world_from_scene(settled, problem.target, w.hands, held, fixed, problem.id)
+        w2 = world_from_scene(settled, problem.target, w.hands, held, fixed, problem.id, w.fix_rule)
     except CogmodelError as exc:
         return str(exc)
     state = w2.start
@@ -176,20 +177,26 @@ class Rollouts:
         self.problem = problem
         self.cache = cache
         self.settings = settings
-        self._world = world(problem)
+        self._worlds: dict[str, World] = {}
         self._base = content_key("rollout", (problem, settings), _code())
         self._steps: dict[Node, StepOutcome] = {}
         self._checks: dict[tuple[Node, str], Check] = {}
-        self._outcomes: dict[tuple[Plan, Mode], PlanOutcome] = {}
+        self._outcomes: dict[tuple[Plan, Mode, str], PlanOutcome] = {}
 
-    def outcome(self, plan: Plan, mode: Mode) -> PlanOutcome:
-        """What happens to ``plan`` when executed in ``mode``."""
-        key = (plan, mode)
+    def outcome(self, plan: Plan, mode: Mode, fix_rule: FixRule = "final") -> PlanOutcome:
+        """What happens to ``plan`` when executed in ``mode``.
+
+        ``fix_rule`` is the planner's (it decides whether a fall leaves the rest of the plan
+        applicable).
+        """
+        key = (plan, mode, fix_rule)
         if key not in self._outcomes:
-            self._outcomes[key] = self._run(plan, mode)
+            if fix_rule not in self._worlds:
+                self._worlds[fix_rule] = world(self.problem, fix_rule=fix_rule)
+            self._outcomes[key] = self._run(plan, mode, self._worlds[fix_rule])
         return self._outcomes[key]
 
-    def _run(self, plan: Plan, mode: Mode) -> PlanOutcome:
+    def _run(self, plan: Plan, mode: Mode, w: World) -> PlanOutcome:
         if not mode.geometry:
             return PlanOutcome(plan, mode.engine, survived=True)
         state = initial_state(self.problem)
@@ -212,7 +219,7 @@ class Rollouts:
             check = self._check(node, state, mode.engine)
             if not check.fell:
                 continue
-            failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, self._world)
+            failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, w)
             if failure is not None:
                 return PlanOutcome(
                     plan, mode.engine, False, tuple(falls), None, f"t={t}: fell, {failure}"

@@ -13,6 +13,8 @@ from typing import Literal
 from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
+from cogmodel.scene import Problem
+from cogmodel.symbolic.search import SolutionSet, solve
 
 PLAN_SETS: tuple[str, ...] = ("efficient", "all")
 PHYSICS_ENGINES: tuple[str, ...] = ("none", "dart", "pymunk")
@@ -20,14 +22,30 @@ PHYSICS_ENGINES: tuple[str, ...] = ("none", "dart", "pymunk")
 
 @dataclass(frozen=True)
 class PlanSet:
-    """Which symbolic solutions a variant considers: ``efficient`` (Place only when no Fix is
-    available) or ``all``."""
+    """Which symbolic solutions a variant considers, and how the planner finds them.
+
+    ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
+    ``seed`` and ``fix_rule`` are passed to :func:`cogmodel.symbolic.solve` (the defaults are the
+    planner's).
+    """
 
     which: Literal["efficient", "all"] = "efficient"
+    method: Literal["enumerate", "mcts"] = "enumerate"
+    seed: int = 0
+    fix_rule: Literal["final", "relative"] = "final"
 
     def __post_init__(self) -> None:
         if self.which not in PLAN_SETS:
             raise ValueError(f"plan set must be one of {PLAN_SETS}, got {self.which!r}")
+
+    def solve(self, problem: Problem) -> SolutionSet:
+        return solve(
+            problem,
+            plan_set=self.which,
+            method=self.method,
+            seed=self.seed,
+            fix_rule=self.fix_rule,
+        )
 
 
 @dataclass(frozen=True)
