@@ -5,7 +5,8 @@ initial and target support relations (read off the metric scenes by
 :func:`cogmodel.scene.relations`) and a few metric facts precomputed from the poses. A
 :data:`State` is a tuple with one entry per block (in ``World.names`` order):
 
-* ``("f",)`` -- fixed: at its target pose on its target supports; never moved again;
+* ``("f",)`` -- fixed: at its target pose on its target supports; never grasped again (under the
+  ``relative`` rule below it may still ride along on its support);
 * ``("h", k)`` -- held by hand ``World.hands[k]``;
 * ``("r", supports, status)`` -- resting, not final, on ``supports`` (``table`` and/or block
   names). ``status`` says what is known of its pose: 0 = still at its initial pose (never moved),
@@ -41,7 +42,9 @@ Which hand holds what follows from the entries. Rules (the lead's decisions, see
   place and always has room (so all parked table positions are one symbolic place). A target place
   is occupied by a block still at its initial pose whose outline overlaps the target outline
   (metric test, :attr:`World.conflicts`), and by any non-final moved block resting on one of the
-  target's block supports (a block placed "somewhere" on top of a support fills its top).
+  target's block supports (a block placed "somewhere" on top of a support fills its top). A
+  disturbed block left on the table counts as parked: where it really lands is for the physics
+  layer to say, and a rebuilt state (:func:`world_from_scene`) then has its true pose.
 * A block whose pose and supports already match the target, and whose supports are themselves in
   place, is fixed from the start (problem 1: the blue block never moves).
 * Goal: every block fixed.
