@@ -11,10 +11,12 @@ from typing import ClassVar, Protocol
 
 from cogmodel.model.outcome import PlanOutcome
 
-#: Effort (J s) that counts as one cost unit: the mean effort of one timestamp of the paper's
-#: plans (measured by ``benchmarks/bench_predict.py`` over all solutions of the 34 problems), so
-#: that an effort cost is on the same scale as the makespan s and beta means the same for both.
-EFFORT_UNIT = 1.0
+#: Effort (J s) that counts as one cost unit: the mean effort of one timestamp of the surviving
+#: efficient plans under DART, 0.1565 J s over 248 plans of the 28 problems whose plan sets the
+#: planner enumerates completely (``benchmarks/bench_predict.py``, geometry of 2026-12-14). With
+#: it an effort cost is on the scale of the makespan s (a typical timestamp costs about 1), so
+#: the same beta means about the same for both costs.
+EFFORT_UNIT = 0.1565
 
 
 class Cost(Protocol):
