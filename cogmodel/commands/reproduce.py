@@ -109,11 +109,19 @@ def command_line(args: argparse.Namespace) -> str:
 
 def run_notes(run: ModelRun, analysis: Analysis) -> list[str]:
     """What the run found that a reader should know: problems without surviving solutions,
-    fits at a bound of beta."""
+    searches that ran out of budget, fits at a bound of beta."""
     notes = [
         f"`{name}`: no surviving solution for problem(s) {', '.join(map(str, ids))} "
         "(predicted at 0.5)."
         for name, ids in run.unsolved.items()
+    ]
+    incomplete: dict[str, list[int]] = {}
+    for problem, plan_set in run.incomplete_searches:
+        incomplete.setdefault(plan_set.which, []).append(problem)
+    notes += [
+        f"`{which}` plan set: the search ran out of budget for problem(s) "
+        f"{', '.join(map(str, sorted(ids)))}; their solution sets are partial."
+        for which, ids in sorted(incomplete.items())
     ]
     for (v, e), f in analysis.fits.items():
         if f.beta == 0.0:

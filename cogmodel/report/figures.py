@@ -132,7 +132,7 @@ def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[Plan, floa
     """The variant's lowest-cost surviving plan of a problem (first in the planner's order on
     ties), with its cost; None if no plan survived."""
     v = next(v for v in run.variants if v.name == variant)
-    outcomes = run.outcomes[problem][v.plan_set.which, mode_of(v)]
+    outcomes = run.outcomes[problem][v.plan_set, mode_of(v)]
     alive = [(float(v.cost(o)), i, o.plan) for i, o in enumerate(outcomes) if o.survived]
     if not alive:
         return None
