@@ -244,8 +244,9 @@ def test_identical_participants_leave_the_problem_bootstrap_unchanged(truth):
     assert np.allclose(a.r, b.r, equal_nan=True)
 
 
-def test_analyse_tables_and_data_checks(truth):
-    p = truth.p_one(TRUE_BETA)[0]
+def test_analyse_tables_and_data_checks():
+    n = 15
+    p = toy_predictions("full-efficient", seed=1, n_problems=n).p_one(TRUE_BETA)[0]
     lab = binomial_data(p, n=10, seed=1)
     online = rating_data(p, precision=40.0, seed=2)
     rows = []
@@ -254,8 +255,8 @@ def test_analyse_tables_and_data_checks(truth):
             rows.append((problem, obs.experiment, obs.kind, obs.value[j], int(obs.n[j])))
     data = pd.DataFrame(rows, columns=["problem", "experiment", "kind", "value", "n"])
     preds = {
-        "full-efficient": toy_predictions("full-efficient", seed=1),
-        "symbolic": toy_predictions("symbolic", seed=7),
+        "full-efficient": toy_predictions("full-efficient", seed=1, n_problems=n),
+        "symbolic": toy_predictions("symbolic", seed=7, n_problems=n),
     }
     result = analyse(preds, data, n_samples=200, seed=3)
     table = result.fits_table()
@@ -265,8 +266,8 @@ def test_analyse_tables_and_data_checks(truth):
     assert list(comps["experiment"]) == ["lab", "online"]
     assert (comps["variant_a"] == "full-efficient").all()
     assert result.best("lab").variant == "full-efficient"
-    assert len(result.human) == 1 and result.human[0].n_problems == N_PROBLEMS
-    assert len(result.predictions_table()) == 4 * N_PROBLEMS
+    assert len(result.human) == 1 and result.human[0].n_problems == n
+    assert len(result.predictions_table()) == 4 * n
     bad = pd.concat([data, data.iloc[[0]].assign(problem=999)], ignore_index=True)
     with pytest.raises(DataFileError, match="999"):
         analyse(preds, bad, n_samples=10)
