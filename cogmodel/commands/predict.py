@@ -7,6 +7,7 @@ import time
 from pathlib import Path
 
 from cogmodel.errors import CogmodelError
+from cogmodel.fileio import display_path
 from cogmodel.model.predict import (
     PREDICTION_COLUMNS,
     SOLUTION_COLUMNS,
@@ -49,7 +50,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ID",
         help="only this problem (repeatable; default: all)",
     )
-    parser.add_argument("--jobs", type=int, default=1, metavar="N", help="joblib processes")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=-1,
+        metavar="N",
+        help="joblib processes for the problems not in the cache (default -1: one per core)",
+    )
     parser.add_argument(
         "--scheduler",
         metavar="ADDRESS",
@@ -103,5 +110,10 @@ def run(args: argparse.Namespace) -> int:
         means = ", ".join(f"beta={b:g}: {m:.3f}" for b, m in zip(betas, p, strict=True))
         unsolved = f", no solution: {list(vp.unsolved)}" if vp.unsolved else ""
         print(f"  {name:<24} mean P(one hand) {means}{unsolved}")
-    print(f"wrote {sol} and {pred}")
+    for problem, plan_set in result.incomplete_searches:
+        print(
+            f"  note: the planner ran out of budget on problem {problem} "
+            f"({plan_set.which} plans): its solution set is partial"
+        )
+    print(f"wrote {display_path(sol)} and {display_path(pred)}")
     return 0

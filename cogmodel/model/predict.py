@@ -215,7 +215,7 @@ def _on_dask(address: str, jobs: Iterable) -> list:
     except OSError as exc:
         raise CogmodelError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
     with client, joblib.parallel_config(backend="dask"):
-        return joblib.Parallel()(jobs)
+        return joblib.Parallel(n_jobs=-1)(jobs)  # as many as the cluster has workers
 
 
 def predict(
