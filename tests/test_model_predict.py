@@ -109,6 +109,8 @@ def test_cli_writes_reports(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
             "1",
             "--beta",
             "3",
+            "--jobs",
+            "1",
             "--cache-dir",
             str(tmp_path / "c"),
             "--out",
