@@ -141,6 +141,8 @@ def reproduce(problems, data, out, cache, *extra: str) -> int:
             "--variants",
             *VARIANTS,
             "--no-progress",
+            "--jobs",
+            "1",
             *extra,
         ]
     )

@@ -83,7 +83,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="resample problems only, even if the data has one row per participant",
     )
-    parser.add_argument("--jobs", type=_positive, default=1, metavar="N", help="joblib processes")
+    parser.add_argument(
+        "--jobs",
+        type=int,
+        default=-1,
+        metavar="N",
+        help="joblib processes for the predictions not in the cache (default -1: one per core)",
+    )
     parser.add_argument("--cache-dir", metavar="DIR", help="prediction cache folder")
     parser.add_argument("--no-cache", action="store_true", help="compute predictions afresh")
     parser.add_argument(
