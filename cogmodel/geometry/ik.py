@@ -1,8 +1,11 @@
 """Inverse kinematics: damped least squares on DART's Jacobians, warm-started and cached.
 
 One arm at a time (the arms share no joints); both live in the same skeleton. A goal is a grasp
-centre position and an end-effector rotation. Results are cached by the exact content of goal
-and seed, so the many plans that share a keyframe pay for it once.
+centre position and an end-effector rotation. From a given seed (the arm's current joints) the
+solver first follows the hand's straight path to the goal, so that it returns the solution
+connected to the current posture, one a trajectory can reach without a wrist flip. Results are
+cached by the exact content of goal and seed, so the many plans that share a keyframe pay for
+it once.
 """
 
 from __future__ import annotations
@@ -80,8 +83,43 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     )
 
 
+_FOLLOW_STEPS = 4
+
+
+def _follow(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarray) -> IKResult:
+    """:func:`_solve` along the straight path (position, and rotation about one axis) from the
+    seed's hand pose to the goal, each intermediate goal warm-started by the last solution."""
+    rob = robot()
+    q = rob.home()
+    q[rob.arm_dofs(arm)] = seed
+    p0, r0 = rob.hand_pose(q, arm)
+    w = rotation_error(rotation, r0)
+    res = None
+    for k in range(1, _FOLLOW_STEPS + 1):
+        s = k / _FOLLOW_STEPS
+        goal = rotation if k == _FOLLOW_STEPS else _exp(s * w) @ r0
+        res = _solve(arm, p0 + s * (position - p0), goal, seed)
+        if not res.ok:
+            return res
+        seed = np.array(res.q)
+    assert res is not None
+    return res
+
+
+def _exp(w: np.ndarray) -> np.ndarray:
+    """The rotation matrix of an axis-angle vector (Rodrigues)."""
+    angle = float(np.linalg.norm(w))
+    if angle < 1e-12:
+        return np.eye(3)
+    k = w / angle
+    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * kx + (1 - np.cos(angle)) * kx @ kx
+
+
 @lru_cache(maxsize=65536)
-def _cached(arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], ...]) -> IKResult:
+def _cached(
+    arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], ...], follow: bool
+) -> IKResult:
     position = np.array(goal[:3])
     rotation = np.array(goal[3:]).reshape(3, 3)
     # The two fingers are alike: turning the hand half a revolution about its approach axis
@@ -89,13 +127,16 @@ def _cached(arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], .
     flipped = rotation @ np.diag([-1.0, -1.0, 1.0])
     rob = robot()
     best: IKResult | None = None
-    for seed in seeds:
+    for n, seed in enumerate(seeds):
         q = rob.home()
         q[rob.arm_dofs(arm)] = seed
         current = rob.hand_pose(q, arm)[1]
         goals = sorted((rotation, flipped), key=lambda g: -float(np.trace(g @ current.T)))
-        for g in goals:
-            res = _solve(arm, position, g, np.array(seed))
+        # From the caller's seed (the arm's current joints), first follow the hand's path: the
+        # solution connected to where the arm is, not one across a wrist flip.
+        tries = [(_follow, g) for g in goals] if follow and n == 0 else []
+        for solve, g in [*tries, *((_solve, g) for g in goals)]:
+            res = solve(arm, position, g, np.array(seed))
             if res.ok:
                 return _nearest_equivalent(arm, res, np.array(seeds[0]))
             if best is None or res.position_error < best.position_error:
@@ -154,11 +195,12 @@ def solve_ik(
 ) -> IKResult:
     """Joint angles of ``arm`` that put its grasp centre at ``position`` with ``rotation``.
 
-    ``seed`` (the arm's current six angles) is tried first, then fixed fallback seeds; the first
-    converged solution wins, else the closest failure is returned with ``ok=False``.
+    ``seed`` (the arm's current six angles) is tried first -- following the hand's straight path
+    from there, then directly -- then fixed fallback seeds; the first converged solution wins,
+    else the closest failure is returned with ``ok=False``.
     """
     goal = tuple(np.round(np.concatenate([position, rotation.ravel()]), 9).tolist())
     seeds = _seeds(arm)
     if seed is not None:
         seeds = (tuple(np.round(np.asarray(seed, dtype=float), 9).tolist()), *seeds)
-    return _cached(arm, goal, seeds)
+    return _cached(arm, goal, seeds, seed is not None)

@@ -2,9 +2,9 @@
 
 * Grasp(obj): the grasp centre on the block's long axis (at its centre or 3 cm to either side),
   the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen: the
-  most upright one that splits the rotation the block needs until its release (known from the
-  plan when given), keeps the palm and wrist clear of every block now and at the release, and
-  that inverse kinematics reaches (at the release too, for a Fix).
+  most upright one that splits the rotation the block needs until its Fix, keeps the palm and
+  wrist clear of every block now and at the Fix (among the other blocks' target poses and, where
+  possible, their current ones), and that inverse kinematics reaches (at the Fix too).
 * Place(obj, table): the free table place nearest to where the block was picked up (the proxy for
   least effort: the hand travels least), in the stable orientation nearest to the block's current
   one, at least ``gap`` away from every other block and within the table's usable stretch.
@@ -159,17 +159,23 @@ def grasp_keyframe(
     """The keyframe of Grasp(obj) in ``scene``.
 
     The grasp anticipates the block's final placement (its pose in the target scene): the tilt
-    splits the rotation still to come, and the Fix must be reachable and collision-free. If no
-    grasp allows that, the most upright grasp that works now is taken (a Place may come first).
-    ``avoid``: palm positions (x-z) of the other hand, kept ``separation`` away.
+    splits the rotation still to come, and the Fix must be reachable and collision-free -- among
+    the other blocks' target poses and, if possible, also their current ones (a block that is
+    not in the way of the Fix may still stand where it is, e.g. under a tower still to be
+    rebuilt). If no grasp allows that, the most upright grasp that works now is taken (a Place
+    may come first). ``avoid``: palm positions (x-z) of the other hand, kept ``separation`` away.
     """
-    try:
-        return _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, True)
-    except KeyframeError:
-        return _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, False)
+    for anticipate in (2, 1, 0):
+        try:
+            return _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, anticipate)
+        except KeyframeError as exc:
+            if not anticipate:
+                raise exc
 
 
-def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, anticipate):
+def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, anticipate: int):
+    """``anticipate``: 2 = the Fix among the target and current blocks, 1 = among the target
+    blocks, 0 = not anticipated."""
     obj = scene.block(move.obj)
     held_names = (move.obj, *move.carried)
     deltas = [0.0]
@@ -190,6 +196,14 @@ def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, antici
                 cost = max(abs(phi), abs(phi_after)) + 2 * abs(s)
                 candidates.append((cost, s, phi, delta))
     candidates.sort()
+    goal_outline = problem.target.block(move.obj).corners()
+    staying = [
+        b
+        for b in scene.blocks
+        if anticipate == 2
+        and b.name not in held_names
+        and contact(b.corners(), goal_outline).gap >= 0.0
+    ]
     reason = f"no grasp of {move.obj} within the hand's tilt range"
     for _, s, phi, delta in candidates:
         cx, cz = local_point(obj.pose, 0.0, s)
@@ -212,7 +226,7 @@ def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, antici
             placed = grasp.poses(after)
             target_others = [b for b in problem.target.blocks if b.name not in placed]
             target_held = [scene.block(n).moved(p) for n, p in placed.items()]
-            blocker = hand_blocker(after, target_others + target_held, clearance)
+            blocker = hand_blocker(after, target_others + target_held + staying, clearance)
             if blocker is not None:
                 reason = f"the hand cannot fix {move.obj} there: its palm or wrist hits {blocker}"
                 continue
@@ -273,11 +287,13 @@ def release_keyframe(
             raise KeyframeError(f"cannot place {move.obj} on unknown {move.support!r}")
         goals = [on_top_pose(obj, scene.block(move.support))]
         what = f"place {move.obj} on {move.support}"
-    reason = f"no free place to {what}"
+    reason = default = f"no free place to {what}"
     for goal in goals:
         hand = grasp.hand_for(goal)
         if abs(wrap(hand.angle)) > MAX_TILT:
-            reason = f"the hand would have to tilt past {MAX_TILT} rad to {what}"
+            # a more telling reason from a goal tried before stands
+            if reason == default:
+                reason = f"the hand would have to tilt past {MAX_TILT} rad to {what}"
             continue
         placed = grasp.poses(hand)
         if move.kind == "place" and move.support == TABLE:

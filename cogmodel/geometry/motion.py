@@ -20,7 +20,6 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.keyframes import (
     Grasp,
     Keyframe,
@@ -224,7 +223,7 @@ def advance(
     seg = solve_segment(spec)
     if not seg.ok:
         return StepOutcome(False, seg.reason, state, seg)
-    effort, work = _segment_effort(spec, seg)
+    effort, work = seg.effort, seg.work
 
     grasps = dict(state.grasps)
     at_block = [a for a in state.at_block if a not in keyframes]
@@ -246,11 +245,6 @@ def advance(
         tuple(sorted(at_block)),
     )
     return StepOutcome(True, "", new_state, seg, effort, work)
-
-
-def _segment_effort(spec: SegmentSpec, seg: Segment) -> tuple[float, float]:
-    held = {b.name: (b, seg.blocks[b.name]) for am in spec.arms for b, _ in am.held}
-    return trajectory_effort(seg.q, spec.settings.dt, held)
 
 
 @dataclass(frozen=True, eq=False)

@@ -21,9 +21,12 @@ iteration solves a quadratic program around the previous trajectory:
 
 It stops when the true (not linearised) end-effector and waypoint errors are below
 ``tolerance`` (1 mm) and no constraint is violated by more than it; else, after
-``max_iterations``, the segment is infeasible with the reason. Programs are built once per
-structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and re-solved;
-whole segments are cached by their (hashable) inputs.
+``max_iterations``, that initial guess has failed. The guess is piecewise linear in the joints
+through the waypoints and a via point above the obstacles; when it fails, a guess whose via point
+may lie on an IK branch a little farther away is tried (see ``_VIA_DEVIATIONS``), and only when
+every guess fails is the segment infeasible, with the first guess's reason. Programs are built
+once per structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and
+re-solved; whole segments are cached by their (hashable) inputs, with their effort and work.
 """
 
 from __future__ import annotations
@@ -41,6 +44,7 @@ from cogmodel.geometry.collision import (
     point_clearances,
     polygon_clearance,
 )
+from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.frames import compose, hand_goal, planar_hand
 from cogmodel.geometry.ik import rotation_error, solve_ik
 from cogmodel.geometry.robot import robot
@@ -102,7 +106,11 @@ class SegmentSpec:
 
 @dataclass(frozen=True, eq=False)
 class Segment:
-    """The solved segment: joints (T+1, 16), planar hand poses per arm (T+1, 3) and block poses."""
+    """The solved segment: joints (T+1, 16), planar hand poses per arm (T+1, 3) and block poses.
+
+    ``effort`` (J s) and ``work`` (J) of a feasible segment are computed once, with it, so that
+    a segment taken from the cache costs nothing (see :mod:`cogmodel.geometry.effort`).
+    """
 
     ok: bool
     reason: str
@@ -111,6 +119,8 @@ class Segment:
     blocks: dict[str, np.ndarray]
     iterations: int
     solve_seconds: float
+    effort: float = 0.0
+    work: float = 0.0
 
 
 class _Program:
@@ -505,7 +515,13 @@ def _end_errors(spec, Q) -> tuple[float, list]:
     return worst, terms
 
 
-def _initial(spec: SegmentSpec, obstacles) -> np.ndarray:
+#: Largest joint deviation (rad) from halfway between the waypoints that a via point's IK
+#: solution may have, per initial guess: a guess on another IK branch would swing the wrist, but
+#: in a cramped scene the branch a little farther away may be the one that clears the blocks.
+_VIA_DEVIATIONS = (1.2, 1.6)
+
+
+def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
     """Piecewise-linear joint path through IK solutions of the waypoints and a point above."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
@@ -543,7 +559,7 @@ def _initial(spec: SegmentSpec, obstacles) -> np.ndarray:
         for seed in (mid, knots.get(k, start), knots.get(T - k, goal)):
             res = solve_ik(am.arm, *hand_goal(via), seed=seed)
             dev = float(np.max(np.abs(np.array(res.q) - mid)))
-            if res.ok and dev < 1.2 and (best is None or dev < best[0]):
+            if res.ok and dev < max_deviation and (best is None or dev < best[0]):
                 best = (dev, np.array(res.q))
         if best is not None:
             knots[T // 2] = best[1]
@@ -561,7 +577,6 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     """Solve one segment (cached by content: plans sharing a prefix share its segments)."""
     t0 = time.perf_counter()
     st = spec.settings
-    T, k = st.steps, st.waypoint_steps
     rob = robot()
     held_names = {b.name for am in spec.arms for b, _ in am.held}
     obstacles = [
@@ -580,10 +595,30 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         st,
     )
     dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
-    Qfull = _initial(spec, obstacles)
-    prog.q0.value = Qfull[0, dofs]
+    prog.q0.value = np.array(spec.q_start)[dofs]
     prog.lo.value = rob.lower[dofs]
     prog.hi.value = rob.upper[dofs]
+    # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
+    first, guesses = None, []
+    for deviation in _VIA_DEVIATIONS:
+        Q0 = _initial(spec, obstacles, deviation)
+        if any(np.array_equal(Q0, g) for g in guesses):
+            continue
+        guesses.append(Q0)
+        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, windows, pairs)
+        if ok:
+            return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
+        first = first or (reason, Q, it)
+    reason, Q, it = first
+    return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
+
+
+def _scp(spec, prog, Qfull, dofs, obstacles, windows, pairs):
+    """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations)."""
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    rows = prog.h.shape[0] // (T - 1)
     reason = "not converged"
     for it in range(1, st.max_iterations + 1):
         err, terms = _end_errors(spec, Qfull)
@@ -621,11 +656,11 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         err, _ = _end_errors(spec, Qfull)
         viol, what = _violations(spec, Qfull, obstacles, windows, pairs)
         if err < st.tolerance and viol < st.tolerance:
-            return _segment(spec, Qfull, True, "", it, time.perf_counter() - t0)
+            return True, "", Qfull, it
         reason = f"not converged after {it} iterations: " + (
             f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
         )
-    return _segment(spec, Qfull, False, reason, st.max_iterations, time.perf_counter() - t0)
+    return False, reason, Qfull, it
 
 
 def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
@@ -640,7 +675,11 @@ def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
             poses = [compose(Pose(*hp), rel) for hp in hands[am.arm]]
             blocks[block.name] = np.array([(p.x, p.z, p.angle) for p in poses])
     Q.setflags(write=False)
-    return Segment(ok, reason, Q, hands, blocks, iterations, seconds)
+    effort = work = 0.0
+    if ok:
+        held = {b.name: (b, blocks[b.name]) for am in spec.arms for b, _ in am.held}
+        effort, work = trajectory_effort(Q, spec.settings.dt, held)
+    return Segment(ok, reason, Q, hands, blocks, iterations, seconds, effort, work)
 
 
 def hand_clearance_path(seg: Segment, arm: str) -> np.ndarray:
