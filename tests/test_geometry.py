@@ -211,3 +211,19 @@ def test_motion_command_prints_json_and_draws_keyframes(tmp_path, capsys):
     # bad input: one line naming the option, exit status 2
     assert main(["motion", "2", "--plan", "min-two-hand"]) == 2
     assert "--plan" in capsys.readouterr().err
+
+
+def test_segment_carries_its_effort_so_a_cached_segment_costs_nothing_more(swap_one):
+    from cogmodel.geometry.effort import trajectory_effort
+
+    problem, plan, _ = swap_one
+    out = advance(initial_state(problem), plan.at(1), problem)
+    seg = out.segment
+    assert seg is not None and seg.ok
+    assert (out.effort, out.work) == (seg.effort, seg.work)
+    assert seg.effort == pytest.approx(
+        trajectory_effort(seg.q, GeometrySettings().trajectory.dt, {})[0]
+    )
+    # the same timestamp again: the cached segment, with the same figures
+    again = advance(initial_state(problem), plan.at(1), problem)
+    assert again.segment is seg and again.effort == out.effort

@@ -1,0 +1,58 @@
+"""The minimal plans of the paper's problems are executable by the robot (slow: about 2 minutes).
+
+People execute every one of these plans easily, so an infeasible one is a limitation of the robot
+model or the solver; the ones not solved yet are listed in ``KNOWN_INFEASIBLE`` (strict xfail,
+so that fixing one shows up).
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from cogmodel.geometry import execute
+from cogmodel.scene import load_problems
+from cogmodel.symbolic import solve
+
+#: (problem, kind) -> why the robot cannot execute the plan yet.
+KNOWN_INFEASIBLE: dict[tuple[int, str], str] = {
+    (9, "one"): "the left hand's cross-body wrist is near its roll-pitch-roll singularity: "
+    "tilting Y by 0.56 rad swings the closing axis out of the image plane",
+    (26, "two"): "Y carrying B must turn a quarter; the only grasps clear of B and R now "
+    "need a tilt past 1.35 rad at the Fix",
+    (28, "two"): "R must leave from under B while B descends; the straight initial guess "
+    "passes R through B and the linearised program has no solution",
+}
+
+PROBLEMS = load_problems()
+CASES = [(p.id, kind) for p in PROBLEMS.problems for kind in ("one", "two")]
+
+
+def minimal_plan(problem, kind: str):
+    """The shortest one- or two-hand plan of the efficient set (None if there is none)."""
+    pool = [p for p in solve(problem, "efficient").plans if p.one_hand == (kind == "one")]
+    return min(pool, key=lambda p: (p.makespan, len(p.steps))) if pool else None
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(
+    ("problem_id", "kind"),
+    [
+        pytest.param(
+            pid,
+            kind,
+            marks=pytest.mark.xfail(strict=True, reason=KNOWN_INFEASIBLE[(pid, kind)])
+            if (pid, kind) in KNOWN_INFEASIBLE
+            else (),
+        )
+        for pid, kind in CASES
+    ],
+)
+def test_minimal_plan_is_executable(problem_id, kind):
+    problem = PROBLEMS.problem(problem_id)
+    plan = minimal_plan(problem, kind)
+    if plan is None:
+        pytest.skip(f"problem {problem_id} has no {kind}-hand plan")
+    motion = execute(plan, problem)
+    assert motion.feasible, f"problem {problem_id} {kind}-hand: {motion.reason}"
+    assert len(motion.configurations) == plan.makespan
+    assert motion.effort > 0
