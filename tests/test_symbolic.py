@@ -371,3 +371,15 @@ def test_relative_rule_keeps_a_fixed_block_from_being_grasped() -> None:
     for move in FIG3D[:2]:
         state, _ = apply(w, state, move)
     assert not applicable(w, state, grasp("R", L))
+
+
+def test_extra_move_bound_keeps_solutions_near_the_shortest() -> None:
+    """max_extra_moves caps every solution at shortest + N moves; None is the paper's rule."""
+    problem = swap_problem()
+    unbounded = solve(problem, "all")
+    bounded = solve(problem, "all", max_extra_moves=2)
+    shortest = min(len(p.steps) for p in unbounded.plans)
+    assert bounded.stats.complete
+    assert {len(p.steps) for p in bounded.plans} <= {shortest, shortest + 2}
+    assert set(bounded.plans) == {p for p in unbounded.plans if len(p.steps) <= shortest + 2}
+    assert len(bounded.plans) < len(unbounded.plans)

@@ -9,6 +9,7 @@ import sys
 from cogmodel.errors import CogmodelError
 from cogmodel.scene import DEFAULT_PROBLEMS, Problem, load_problems
 from cogmodel.symbolic import FIX_RULES, PLAN_SETS, Budget, Plan, SolutionSet, solve
+from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -34,6 +35,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="final: Fix only onto final supports (default); relative: the paper's Fig. 3C/D",
     )
     parser.add_argument("--seed", type=int, default=0, help="MCTS seed")
+    parser.add_argument(
+        "--max-extra-moves",
+        type=lambda v: None if v == "none" else int(v),
+        default=DEFAULT_MAX_EXTRA_MOVES,
+        metavar="N|none",
+        help=f"enumerate solutions at most N moves longer than the shortest (default "
+        f"{DEFAULT_MAX_EXTRA_MOVES}, as the model uses); none: the paper's rule alone",
+    )
     defaults = Budget()
     parser.add_argument("--nodes", type=int, default=defaults.nodes, help="search node budget")
     parser.add_argument("--seconds", type=float, default=defaults.seconds, help="time budget")
@@ -114,6 +123,7 @@ def run(args: argparse.Namespace) -> int:
             seed=args.seed,
             budget=budget,
             fix_rule=args.fix_rule,
+            max_extra_moves=args.max_extra_moves,
         )
         _note_incomplete(sols)
         return sols

@@ -14,7 +14,7 @@ from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
 from cogmodel.scene import Problem
-from cogmodel.symbolic.search import SolutionSet, solve
+from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
 
 PLAN_SETS: tuple[str, ...] = ("efficient", "all")
 PHYSICS_ENGINES: tuple[str, ...] = ("none", "dart", "pymunk")
@@ -25,14 +25,21 @@ class PlanSet:
     """Which symbolic solutions a variant considers, and how the planner finds them.
 
     ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
-    ``seed`` and ``fix_rule`` are passed to :func:`cogmodel.symbolic.solve` (the defaults are the
-    planner's).
+    ``seed``, ``fix_rule`` and ``max_extra_moves`` are passed to :func:`cogmodel.symbolic.solve`.
+
+    ``max_extra_moves`` bounds every problem's set at the same distance from its shortest
+    solution (default 2: one extra Grasp+Place detour). The paper's rule alone ("raise the
+    length bound until no new unique solution appears") does not terminate on our state space for
+    the tower problems: solution counts grow with every extra detour, mostly two-hand ones, into
+    the tens of thousands, so a budget would cut each problem at a different length. ``None``
+    restores the unbounded rule, guarded by the planner's budget.
     """
 
     which: Literal["efficient", "all"] = "efficient"
     method: Literal["enumerate", "mcts"] = "enumerate"
     seed: int = 0
     fix_rule: Literal["final", "relative"] = "final"
+    max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES
 
     def __post_init__(self) -> None:
         if self.which not in PLAN_SETS:
@@ -45,6 +52,7 @@ class PlanSet:
             method=self.method,
             seed=self.seed,
             fix_rule=self.fix_rule,
+            max_extra_moves=self.max_extra_moves,
         )
 
 

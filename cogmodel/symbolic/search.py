@@ -57,6 +57,10 @@ from cogmodel.symbolic.state import (
 
 Method = Literal["enumerate", "mcts"]
 
+#: The model's bound on solution length: one Grasp+Place detour past the shortest solution
+#: (see :class:`cogmodel.model.variants.PlanSet` for why a bound is needed).
+DEFAULT_MAX_EXTRA_MOVES = 2
+
 
 @dataclass(frozen=True)
 class Budget:
@@ -148,10 +152,18 @@ class _Graph:
 
 
 def enumerate_solutions(
-    w: World, plan_set: PlanSet, budget: Budget, patience: int = 1
+    w: World,
+    plan_set: PlanSet,
+    budget: Budget,
+    patience: int = 1,
+    max_extra_moves: int | None = None,
 ) -> tuple[list[Plan], SearchStats]:
     """The paper's procedure: raise the length bound until no new unique solution appears
-    (``patience`` rounds in a row without a new one; the paper's reading is 1)."""
+    (``patience`` rounds in a row without a new one; the paper's reading is 1).
+
+    ``max_extra_moves`` (None: no limit) also ends the procedure once the bound is that many
+    moves past the shortest solution: the set is then, by definition, every solution at most
+    that much longer than the shortest one, the same rule for every problem (unlike a budget)."""
     t0 = time.perf_counter()
     graph = _Graph(w, plan_set)
     nodes = 0
@@ -202,6 +214,14 @@ def enumerate_solutions(
                 message = f"no new unique solution up to length {bound}"
                 break
             previous = len(found)
+            if found and max_extra_moves is not None:
+                shortest = min(len(p.steps) for p in found.values())
+                if bound + 2 > shortest + max_extra_moves:
+                    message = (
+                        f"solutions up to {max_extra_moves} moves longer than the shortest "
+                        f"({shortest} moves), as asked"
+                    )
+                    break
             bound += 2
     except _OutOfBudget as exc:
         complete = False
@@ -346,16 +366,18 @@ def solve(
     budget: Budget = Budget(),
     patience: int = 1,
     fix_rule: FixRule = "final",
+    max_extra_moves: int | None = None,
 ) -> SolutionSet:
     """The solution set of a problem (cached in memory by the problem's content and settings).
 
     ``fix_rule``: ``final`` (default; Fix only onto final supports) or ``relative`` (the paper's
-    reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.state`)."""
+    reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.state`). ``max_extra_moves``: enumeration
+    only; see :func:`enumerate_solutions`."""
     if plan_set not in PLAN_SETS:
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
     w = world(problem, tuple(hands), fix_rule)
     if method == "enumerate":
-        plans, stats = enumerate_solutions(w, plan_set, budget, patience)
+        plans, stats = enumerate_solutions(w, plan_set, budget, patience, max_extra_moves)
     elif method == "mcts":
         plans, stats = mcts_solutions(w, plan_set, budget, seed)
     else:
