@@ -2,7 +2,8 @@
 
     from cogmodel.variants import FULL_EFFICIENT, Physics, predict
     ablation = FULL_EFFICIENT.swap("full-efficient-pymunk", physics=Physics("pymunk"))
-    preds = predict(problems, [FULL_EFFICIENT, ablation], betas=[1.0, 2.0])
+    preds = predict(problems, [FULL_EFFICIENT, ablation])  # {name: VariantPredictions}
+    preds["full-efficient-pymunk"].p_one(np.array([1.0, 2.0]))  # (n_betas, n_problems)
 
 A variant is a composition of a :class:`PlanSet`, a :class:`Physics`, a cost
 (:class:`Makespan`, :class:`FullCost`, :class:`Effort`) and a choice rule (:class:`SumRule`,
