@@ -18,6 +18,7 @@ setup: $(STAMP)
 reproduce: $(STAMP)
 	$(BIN)/cogmodel gallery
 	$(BIN)/cogmodel stability --out reports
+	$(BIN)/cogmodel reproduce
 
 # The default test run (slow tests excluded; CI runs exactly this via .ci/run).
 test: $(STAMP)
