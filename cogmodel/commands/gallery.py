@@ -7,15 +7,14 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
+from cogmodel.commands import add_problems_option
 from cogmodel.fileio import atomic_write, display_path, save_figure
 from cogmodel.report import draw_scene
-from cogmodel.scene import DEFAULT_PROBLEMS, ProblemSet, load_problems
+from cogmodel.scene import ProblemSet, load_problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--problems", default=str(DEFAULT_PROBLEMS), metavar="PATH", help="problem file"
-    )
+    add_problems_option(parser)
     parser.add_argument(
         "--out", default="reports", metavar="DIR", help="output directory (default: reports/)"
     )

@@ -8,9 +8,10 @@ from __future__ import annotations
 import argparse
 import json
 
+from cogmodel.commands import add_problems_option
 from cogmodel.errors import CogmodelError
 from cogmodel.geometry import execute
-from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+from cogmodel.scene import load_problems
 from cogmodel.symbolic.plan import Plan
 from cogmodel.symbolic.search import solve
 
@@ -33,12 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="efficient",
         help="plan set to choose from (default: efficient)",
     )
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="PATH",
-        help="problem file (default: the paper's set, problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument("--json", action="store_true", help="print JSON")
     parser.add_argument("--png", metavar="PATH", help="draw the plan's keyframes to a PNG")
 

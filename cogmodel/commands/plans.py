@@ -6,8 +6,9 @@ import argparse
 import json
 import sys
 
+from cogmodel.commands import add_problems_option
 from cogmodel.errors import CogmodelError
-from cogmodel.scene import DEFAULT_PROBLEMS, Problem, load_problems
+from cogmodel.scene import Problem, load_problems
 from cogmodel.symbolic import FIX_RULES, PLAN_SETS, Budget, Plan, SolutionSet, solve
 from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES
 
@@ -21,12 +22,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="counts and smallest s of one- and two-hand solutions, every problem, both sets",
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="PATH",
-        help="problem file (default: the paper's set, problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument("--method", choices=("enumerate", "mcts"), default="enumerate")
     parser.add_argument(
         "--fix-rule",

@@ -6,6 +6,7 @@ import argparse
 import time
 from pathlib import Path
 
+from cogmodel.commands import add_problems_option
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import display_path
 from cogmodel.model.predict import (
@@ -17,18 +18,13 @@ from cogmodel.model.predict import (
     write_csv,
 )
 from cogmodel.model.variants import PRESETS, preset
-from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+from cogmodel.scene import load_problems
 
 _REPO = Path(__file__).resolve().parents[2]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="PATH",
-        help="problem file (default: the paper's set, problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument(
         "--variant",
         action="append",

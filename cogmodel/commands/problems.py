@@ -5,16 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 
-from cogmodel.scene import DEFAULT_PROBLEMS, ProblemSet, Scene, load_problems, relations
+from cogmodel.commands import add_problems_option
+from cogmodel.scene import ProblemSet, Scene, load_problems, relations
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="PATH",
-        help="problem file (default: the paper's set, problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument("--json", action="store_true", help="print JSON instead of a table")
 
 

@@ -13,6 +13,7 @@ import shlex
 import time
 from pathlib import Path
 
+from cogmodel.commands import add_problems_option
 from cogmodel.fileio import display_path
 from cogmodel.fitting import DEFAULT_COMPARISONS, METHODS, Analysis, analyse
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
@@ -28,7 +29,7 @@ from cogmodel.model.predict import (
 from cogmodel.model.variants import PRESETS, preset
 from cogmodel.report.figures import plan_drawings
 from cogmodel.report.report import write_report
-from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+from cogmodel.scene import load_problems
 
 _REPO = Path(__file__).resolve().parents[2]
 PREDICTIONS_CSV = "predictions.csv"
@@ -43,12 +44,7 @@ def _positive(text: str) -> int:
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="FILE",
-        help="problem file (default: problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument(
         "--data",
         default=str(DEFAULT_DATA),

@@ -12,18 +12,14 @@ import argparse
 import json
 from pathlib import Path
 
+from cogmodel.commands import add_problems_option
 from cogmodel.fileio import atomic_write, display_path
 from cogmodel.physics import ENGINES, check_stability
-from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
+from cogmodel.scene import Scene, load_problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
-        "--problems",
-        default=str(DEFAULT_PROBLEMS),
-        metavar="PATH",
-        help="problem file (default: the paper's set, problems/paper.toml)",
-    )
+    add_problems_option(parser)
     parser.add_argument(
         "--engine",
         choices=(*ENGINES, "both"),
