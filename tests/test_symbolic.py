@@ -148,6 +148,41 @@ def test_freed_place_is_taken_strictly_after_the_grasp() -> None:
     ]
 
 
+def _bridge_world(on_deck: bool):
+    """Bridge D lying across piers P and S (with W standing on it if ``on_deck``), Y on the
+    table, Q in handL from the start."""
+    blocks = [
+        Block("P", "grey", Pose(-0.03, 0.05)),
+        Block("S", "grey", Pose(0.03, 0.05)),
+        Block("D", "grey", Pose(0.0, 0.125, math.pi / 2)),
+        Block("Y", "grey", Pose(-0.2, 0.05)),
+        Block("Q", "grey", Pose(0.2, 0.05)),
+    ]
+    xs = {"P": -0.125, "S": 0.0, "D": 0.125, "Y": -0.25, "Q": 0.25}
+    if on_deck:
+        blocks.append(Block("W", "grey", Pose(0.0, 0.2)))
+        xs["W"] = 0.3
+    target = Scene("apart", tuple(Block(n, "grey", Pose(x, 0.05)) for n, x in xs.items()))
+    return world_from_scene(Scene("bridge", tuple(blocks)), target, held={L: "Q"})
+
+
+@pytest.mark.parametrize("place_first", [True, False])
+@pytest.mark.parametrize("onto", ["D", "W"])
+def test_placing_onto_a_block_the_other_hands_grasp_knocks_is_strict(
+    place_first: bool, onto: str
+) -> None:
+    """Pulling pier P from under bridge D disturbs D and shakes W on it; Y put onto D (or W) by
+    the other hand at the same timestamp would land before or after the knock, depending on the
+    order -- so the two are strictly ordered, as in the sequence."""
+    w = _bridge_world(on_deck=onto == "W")
+    assert w.start[w.index["D"]] == ("r", ("P", "S"), 0)
+    pull, put = grasp("P", L), place("Y", onto, R)
+    first, second = (put, pull) if place_first else (pull, put)
+    plan = schedule(w, [grasp("Y", R), place("Q", "table", L), first, second])
+    assert times(plan)[2:] == [(2, str(first)), (3, str(second))]
+    assert linearize(w, plan)[2:] == [first, second]
+
+
 def test_sequences_differing_in_simultaneous_order_are_the_same_solution() -> None:
     w = world(swap_problem())
     a = schedule(w, [grasp("R", L), grasp("Y", R), fix("R", "table", L), fix("Y", "table", R)])

@@ -8,7 +8,10 @@ many moves as possible run concurrently. For moves i before j in the sequence:
   grasp that frees the place j puts its block in (a grasped block is still there when its grasp
   ends: the other hand cannot put a block on the same top, or into an overlapping target place, at
   the same time). Placing X onto B and then grasping B is strict because X then rides along with
-  B (X is in the grasp's ``carried``).
+  B (X is in the grasp's ``carried``). A grasp that disturbs a block D (pulls a pier from under
+  bridge D, or the block D leans on) also shakes everything resting on D; a Place/Fix onto a
+  shaken block is strict with that grasp in either sequence order: whether the block lands on D
+  before or after D is knocked is not the same motion.
 * simultaneous allowed (t_j >= t_i): "enabling" across hands. A block fixed or placed at t may be
   the support of another hand's Fix/Place at the same t (Fig. 3B: Fix(Y, B, handR) and
   Fix(R, Y, handL) both at 2), and a block grasped off B at t does not ride along with another
@@ -33,6 +36,7 @@ from collections.abc import Iterable, Mapping
 from cogmodel.scene import TABLE
 from cogmodel.symbolic.plan import Move, Plan, Step
 from cogmodel.symbolic.state import (
+    FIXED,
     Entry,
     PlanningError,
     State,
@@ -62,7 +66,9 @@ class Scheduler:
 
     def __init__(self, w: World) -> None:
         self.w = w
-        self._done: list[tuple[Move, int, frozenset[str], dict[int, Entry], frozenset[str]]] = []
+        self._done: list[
+            tuple[Move, int, frozenset[str], dict[int, Entry], frozenset[str], frozenset[str]]
+        ] = []
 
     def push(self, before: State, move: Move, after: State) -> int:
         """Add a move (``carried`` filled in) taking ``before`` to ``after``; returns its t."""
@@ -72,10 +78,16 @@ class Scheduler:
         below = _below(w, before, i) if move.kind == "grasp" else frozenset()
         disturbed = {w.names[j] for j in range(len(before)) if before[j] != after[j]}
         blocks = frozenset((move.obj, *move.carried, *disturbed))
+        moving = {move.obj, *move.carried}
+        shaken = _shaken(w, after, disturbed - moving)
+        supports = _supports(w, move) if move.kind != "grasp" else frozenset()
         t = 1
-        for m, t_i, blocks_i, pre_i, below_i in self._done:
+        for m, t_i, blocks_i, pre_i, below_i, shaken_i in self._done:
             shared = blocks & blocks_i
             if m.hand == move.hand:
+                t = max(t, t_i + 1)
+            elif supports & shaken_i or (m.kind != "grasp" and _supports(w, m) & shaken):
+                # A block put onto one the other hand's grasp knocks (or onto its load).
                 t = max(t, t_i + 1)
             elif m.kind == "grasp" and move.kind == "grasp" and move.obj in below_i:
                 # Lifting a block off S while the other hand grasps S: S keeps no passenger;
@@ -86,9 +98,9 @@ class Scheduler:
             elif m.kind == "grasp":
                 if move.kind != "grasp" and any(_frees(w, e, z, move) for z, e in pre_i.items()):
                     t = max(t, t_i + 1)
-            elif move.kind != "grasp" and _supports(w, move) & blocks_i:
+            elif supports & blocks_i:
                 t = max(t, t_i)
-        self._done.append((move, t, blocks, pre, below))
+        self._done.append((move, t, blocks, pre, below, shaken))
         return t
 
     def pop(self) -> None:
@@ -163,6 +175,20 @@ def _below(w: World, state: State, i: int) -> frozenset[str]:
             if s != TABLE and s not in out:
                 out.add(s)
                 todo.append(w.index[s])
+    return frozenset(out)
+
+
+def _shaken(w: World, state: State, disturbed: frozenset[str]) -> frozenset[str]:
+    """The disturbed blocks and every block resting on them, transitively (in ``state``)."""
+    out = set(disturbed)
+    grew = bool(out)
+    while grew:
+        grew = False
+        for j, e in enumerate(state):
+            on = w.target_supports[j] if e == FIXED else e[1] if e[0] == "r" else ()
+            if w.names[j] not in out and out & set(on):
+                out.add(w.names[j])
+                grew = True
     return frozenset(out)
 
 
