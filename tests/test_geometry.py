@@ -227,3 +227,21 @@ def test_segment_carries_its_effort_so_a_cached_segment_costs_nothing_more(swap_
     # the same timestamp again: the cached segment, with the same figures
     again = advance(initial_state(problem), plan.at(1), problem)
     assert again.segment is seg and again.effort == out.effort
+
+
+def test_results_do_not_depend_on_the_order_plans_are_solved_in() -> None:
+    """The same plan gives the same motion whatever was solved before it (reports are
+    byte-for-byte reproducible only if the parallel order of plans does not matter)."""
+    from cogmodel.geometry.ik import _cached
+    from cogmodel.geometry.trajectory import solve_segment
+    from cogmodel.symbolic import solve
+
+    problem = swap_problem()
+    plans = solve(problem, "all", max_extra_moves=2).plans[:6]
+
+    def efforts(order) -> dict:
+        solve_segment.cache_clear()
+        _cached.cache_clear()
+        return {plan: round(execute(plan, problem).effort, 9) for plan in order}
+
+    assert efforts(plans) == efforts(tuple(reversed(plans)))

@@ -181,7 +181,9 @@ class _Program:
 
     def solve(self) -> str:
         try:
-            self.problem.solve(solver=cp.CLARABEL)
+            # No warm start: a reused Clarabel solver keeps internal state between solves, which
+            # made results depend on the order plans were solved in (reports must not).
+            self.problem.solve(solver=cp.CLARABEL, warm_start=False)
         except cp.error.SolverError as exc:
             return f"solver error: {exc}"
         return self.problem.status
