@@ -408,13 +408,16 @@ def test_relative_rule_keeps_a_fixed_block_from_being_grasped() -> None:
     assert not applicable(w, state, grasp("R", L))
 
 
-def test_extra_move_bound_keeps_solutions_near_the_shortest() -> None:
-    """max_extra_moves caps every solution at shortest + N moves; None is the paper's rule."""
+def test_extra_move_bound_keeps_each_class_near_its_shortest() -> None:
+    """max_extra_moves caps one-hand and two-hand solutions at their own shortest + N moves
+    (a short two-hand plan never removes the one-hand ones); None is the paper's rule."""
     problem = swap_problem()
     unbounded = solve(problem, "all")
     bounded = solve(problem, "all", max_extra_moves=2)
-    shortest = min(len(p.steps) for p in unbounded.plans)
     assert bounded.stats.complete
-    assert {len(p.steps) for p in bounded.plans} <= {shortest, shortest + 2}
-    assert set(bounded.plans) == {p for p in unbounded.plans if len(p.steps) <= shortest + 2}
+    for one_hand in (True, False):
+        every = [p for p in unbounded.plans if p.one_hand == one_hand]
+        shortest = min(len(p.steps) for p in every)
+        kept = {p for p in bounded.plans if p.one_hand == one_hand}
+        assert kept == {p for p in every if len(p.steps) <= shortest + 2}
     assert len(bounded.plans) < len(unbounded.plans)

@@ -157,13 +157,19 @@ def enumerate_solutions(
     budget: Budget,
     patience: int = 1,
     max_extra_moves: int | None = None,
+    classes: tuple[bool, ...] | None = None,
 ) -> tuple[list[Plan], SearchStats]:
     """The paper's procedure: raise the length bound until no new unique solution appears
     (``patience`` rounds in a row without a new one; the paper's reading is 1).
 
-    ``max_extra_moves`` (None: no limit) also ends the procedure once the bound is that many
-    moves past the shortest solution: the set is then, by definition, every solution at most
-    that much longer than the shortest one, the same rule for every problem (unlike a budget)."""
+    ``max_extra_moves`` (None: no limit) bounds each class of solutions (one-hand, and using
+    more hands) at that many moves past the class's own shortest solution, and ends the
+    procedure once the bound passes both: the same rule for every problem (unlike a budget), and
+    one-hand plans are never cut because a shorter two-hand plan exists. A class that does not
+    exist (one block to move: no two-hand plan) leaves the paper's rule to end the search.
+    ``classes`` (default: both, or one-hand only for a one-hand world) are the classes kept."""
+    if classes is None:
+        classes = (True, False) if len(w.hands) > 1 else (True,)
     t0 = time.perf_counter()
     graph = _Graph(w, plan_set)
     nodes = 0
@@ -215,11 +221,13 @@ def enumerate_solutions(
                 break
             previous = len(found)
             if found and max_extra_moves is not None:
-                shortest = min(len(p.steps) for p in found.values())
-                if bound + 2 > shortest + max_extra_moves:
+                shortest = _shortest_by_class(found.values())
+                if all(c in shortest for c in classes) and bound + 2 > (
+                    max(shortest[c] for c in classes) + max_extra_moves
+                ):
                     message = (
-                        f"solutions up to {max_extra_moves} moves longer than the shortest "
-                        f"({shortest} moves), as asked"
+                        f"solutions up to {max_extra_moves} moves longer than the shortest of "
+                        f"their class ({', '.join(_class_text(shortest))}), as asked"
                     )
                     break
             bound += 2
@@ -229,8 +237,56 @@ def enumerate_solutions(
             f"{exc} while searching length {bound}; lengths up to {done_bound} are complete, "
             f"{len(found)} solutions found so far"
         )
+    plans = list(found.values())
+    if max_extra_moves is not None:
+        shortest = _shortest_by_class(plans)
+        plans = [
+            p
+            for p in plans
+            if p.one_hand in classes and len(p.steps) <= shortest[p.one_hand] + max_extra_moves
+        ]
     stats = SearchStats("enumerate", nodes, done_bound, complete, time.perf_counter() - t0, message)
-    return list(found.values()), stats
+    return plans, stats
+
+
+def _enumerate_by_class(
+    problem: Problem,
+    w: World,
+    plan_set: PlanSet,
+    budget: Budget,
+    patience: int,
+    max_extra_moves: int,
+    fix_rule: FixRule,
+) -> tuple[list[Plan], SearchStats]:
+    """Bounded enumeration, one class at a time: one-hand plans in a one-hand world (far fewer
+    states, and their own length bound however long they are), then multi-hand plans."""
+    one, s1 = enumerate_solutions(
+        world(problem, w.hands[:1], fix_rule), plan_set, budget, patience, max_extra_moves
+    )
+    multi, s2 = enumerate_solutions(
+        w, plan_set, budget, patience, max_extra_moves, classes=(False,)
+    )
+    stats = SearchStats(
+        "enumerate",
+        s1.nodes + s2.nodes,
+        min(s1.bound, s2.bound),
+        s1.complete and s2.complete,
+        s1.seconds + s2.seconds,
+        f"one hand: {s1.message}; more hands: {s2.message}",
+    )
+    return one + multi, stats
+
+
+def _shortest_by_class(plans) -> dict[bool, int]:
+    """The fewest moves of a one-hand (True) and of a multi-hand (False) solution found."""
+    shortest: dict[bool, int] = {}
+    for p in plans:
+        shortest[p.one_hand] = min(shortest.get(p.one_hand, len(p.steps)), len(p.steps))
+    return shortest
+
+
+def _class_text(shortest: dict[bool, int]) -> list[str]:
+    return [f"{'one' if c else 'two'}-hand: {n} moves" for c, n in sorted(shortest.items())]
 
 
 class _Node:
@@ -377,7 +433,12 @@ def solve(
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
     w = world(problem, tuple(hands), fix_rule)
     if method == "enumerate":
-        plans, stats = enumerate_solutions(w, plan_set, budget, patience, max_extra_moves)
+        if max_extra_moves is not None and len(w.hands) > 1:
+            plans, stats = _enumerate_by_class(
+                problem, w, plan_set, budget, patience, max_extra_moves, fix_rule
+            )
+        else:
+            plans, stats = enumerate_solutions(w, plan_set, budget, patience, max_extra_moves)
     elif method == "mcts":
         plans, stats = mcts_solutions(w, plan_set, budget, seed)
     else:
