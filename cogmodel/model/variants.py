@@ -27,8 +27,9 @@ class PlanSet:
     ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
     ``seed``, ``fix_rule`` and ``max_extra_moves`` are passed to :func:`cogmodel.symbolic.solve`.
 
-    ``max_extra_moves`` bounds every problem's set at the same distance from its shortest
-    solution (default 2: one extra Grasp+Place detour). The paper's rule alone ("raise the
+    ``max_extra_moves`` bounds every problem's one-hand and two-hand solutions at the same
+    distance from the shortest solution of their class (default 2: one extra Grasp+Place
+    detour). The paper's rule alone ("raise the
     length bound until no new unique solution appears") does not terminate on our state space for
     the tower problems: solution counts grow with every extra detour, mostly two-hand ones, into
     the tens of thousands, so a budget would cut each problem at a different length. ``None``
