@@ -27,6 +27,7 @@ import numpy as np
 from cogmodel.geometry import ARMS, execute, robot
 from cogmodel.geometry import ik as ik_module
 from cogmodel.geometry import trajectory as trajectory_module
+from cogmodel.geometry.robot import arm_chain
 from cogmodel.scene import load_problems
 from cogmodel.symbolic.search import solve
 
@@ -66,16 +67,7 @@ def rai_config(problem):
         "wrist_roll",
     )
     for arm in ARMS:
-        side = 1.0 if arm == "handL" else -1.0
-        offsets = [
-            (side * spec.shoulder_half_width, 0.0, spec.shoulder_z),
-            (0.0, 0.0, 0.0),
-            (0.0, -spec.upper_arm[0], 0.0),
-            (0.0, 0.0, 0.0),
-            (0.0, -spec.forearm[0], 0.0),
-            (0.0, 0.0, 0.0),
-        ]
-        joint_axes = [(0, 0, 1), (1, 0, 0), (1, 0, 0), (0, 1, 0), (1, 0, 0), (0, 1, 0)]
+        offsets, joint_axes = arm_chain(spec, arm)
         parent = torso.name
         dofs = rob.arm_dofs(arm)
         q0 = rob.home()

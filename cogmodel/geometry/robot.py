@@ -104,6 +104,24 @@ def _box_body(body: dart.dynamics.BodyNode, size, mass: float, offset) -> None:
 _EE_ROTATION = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
 
 
+def arm_chain(
+    spec: RobotSpec, arm: str
+) -> tuple[list[tuple[float, float, float]], list[tuple[int, int, int]]]:
+    """The arm's kinematic chain: each joint's offset from its parent and its axis, in
+    :data:`ARM_JOINTS` order (also what the KOMO benchmark rebuilds the same robot from)."""
+    side = 1.0 if arm == "handL" else -1.0
+    offsets = [
+        (side * spec.shoulder_half_width, 0.0, spec.shoulder_z),
+        (0.0, 0.0, 0.0),
+        (0.0, -spec.upper_arm[0], 0.0),
+        (0.0, 0.0, 0.0),
+        (0.0, -spec.forearm[0], 0.0),
+        (0.0, 0.0, 0.0),
+    ]
+    axes = [(0, 0, 1), (1, 0, 0), (1, 0, 0), (0, 1, 0), (1, 0, 0), (0, 1, 0)]
+    return offsets, axes
+
+
 class Robot:
     """The DART skeleton and the queries on it. One per process (see :func:`robot`).
 
@@ -127,15 +145,7 @@ class Robot:
         for arm in ARMS:
             side = 1.0 if arm == "handL" else -1.0
             parent = torso
-            offsets = [
-                (side * spec.shoulder_half_width, 0.0, spec.shoulder_z),
-                (0.0, 0.0, 0.0),
-                (0.0, -spec.upper_arm[0], 0.0),
-                (0.0, 0.0, 0.0),
-                (0.0, -spec.forearm[0], 0.0),
-                (0.0, 0.0, 0.0),
-            ]
-            axes = [(0, 0, 1), (1, 0, 0), (1, 0, 0), (0, 1, 0), (1, 0, 0), (0, 1, 0)]
+            offsets, axes = arm_chain(spec, arm)
             links = [
                 None,
                 (spec.upper_arm, (0.06, 0.06)),
