@@ -11,6 +11,8 @@ For the minimal one-hand and two-hand plans of the first problems of ``problems/
   (squared accelerations), joint limits and collisions (blocks, table and palm spheres); timed
   from building the KOMO problem to the NLP solver's return.
 
+Each plan is solved ``REPEATS`` times by each solver and the fastest run counts.
+
 Run: ``python benchmarks/bench_geometry.py [N_PROBLEMS]`` (needs the ``bench`` extra: robotic,
 and Debian's liblapack3). Prints one row per plan and the median ratio.
 """
@@ -31,15 +33,23 @@ from cogmodel.geometry.robot import arm_chain
 from cogmodel.scene import load_problems
 from cogmodel.symbolic.search import solve
 
+#: Each plan is solved this many times by each solver and the fastest run is reported (the
+#: machine may be shared; the minimum is the least disturbed measurement of either).
+REPEATS = 3
+
 
 def ours(plan, problem) -> tuple[float, float, int, int, object]:
     """Cold wall time (s), segment time (s), number of keyframes and of segments, the motion."""
-    trajectory_module.solve_segment.cache_clear()
-    ik_module._cached.cache_clear()
-    t0 = time.perf_counter()
-    m = execute(plan, problem)
-    wall = time.perf_counter() - t0
-    return wall, m.solve_seconds, len(plan.steps), len(m.configurations) or 1, m
+    best = None
+    for _ in range(REPEATS):
+        trajectory_module.solve_segment.cache_clear()
+        ik_module._cached.cache_clear()
+        t0 = time.perf_counter()
+        m = execute(plan, problem)
+        wall = time.perf_counter() - t0
+        if best is None or wall < best[0]:
+            best = (wall, m.solve_seconds, len(plan.steps), len(m.configurations) or 1, m)
+    return best
 
 
 def _quat_y(beta: float) -> list[float]:
@@ -160,7 +170,7 @@ def main(n_problems: int = 6) -> None:
             keyframe_ms.append((wall - seg) / n_kf * 1000)
             segment_ms.append(seg / n_seg * 1000)
             try:
-                kt, kok, _ = komo(plan, problem, m)
+                kt, kok, _ = min(komo(plan, problem, m) for _ in range(REPEATS))
             except Exception as exc:  # KOMO's failure is data for this row
                 print(f"  KOMO failed on problem {problem.id}: {exc}")
                 kt, kok = float("nan"), False

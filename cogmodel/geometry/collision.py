@@ -73,14 +73,33 @@ def polygon_clearance(corners: np.ndarray, obstacle: Obstacle) -> tuple[float, n
     """
     if obstacle.corners is None:
         return float(corners[:, 1].min()), np.array([0.0, 1.0])
-    b = obstacle.corners
-    edges = np.array([corners[1] - corners[0], corners[3] - corners[0], b[1] - b[0], b[3] - b[0]])
-    axes = np.stack([edges[:, 1], -edges[:, 0]], axis=1)
-    axes /= np.linalg.norm(axes, axis=1, keepdims=True)
-    pa, pb = corners @ axes.T, b @ axes.T  # (4 corners, 4 axes)
-    forward = pa.min(axis=0) - pb.max(axis=0)  # A beyond B along +axis
-    backward = pb.min(axis=0) - pa.max(axis=0)  # A beyond B along -axis
-    both = np.concatenate([forward, backward])
-    k = int(np.argmax(both))
-    normal = axes[k % 4] * (1.0 if k < 4 else -1.0)
-    return float(both[k]), normal
+    gap, normal = polygon_clearances(corners, obstacle.corners)
+    return float(gap), normal
+
+
+def polygon_clearances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`polygon_clearance` of rectangles ``a`` (corners (..., 4, 2)) against obstacle
+    rectangles ``b`` (corners (..., 4, 2)), batch shapes broadcast against each other (e.g.
+    (N, 1) against (1, M) for all pairs): gaps (...) and normals (..., 2)."""
+    a, b = np.broadcast_arrays(a, b)
+    edges = np.stack(
+        [
+            a[..., 1, :] - a[..., 0, :],
+            a[..., 3, :] - a[..., 0, :],
+            b[..., 1, :] - b[..., 0, :],
+            b[..., 3, :] - b[..., 0, :],
+        ],
+        axis=-2,
+    )  # (..., 4 axes, 2)
+    axes = np.stack([edges[..., 1], -edges[..., 0]], axis=-1)
+    axes = axes / np.linalg.norm(axes, axis=-1, keepdims=True)
+    pa = np.einsum("...ck,...ak->...ca", a, axes)  # (..., 4 corners, 4 axes)
+    pb = np.einsum("...ck,...ak->...ca", b, axes)
+    forward = pa.min(axis=-2) - pb.max(axis=-2)  # A beyond B along +axis
+    backward = pb.min(axis=-2) - pa.max(axis=-2)  # A beyond B along -axis
+    both = np.concatenate([forward, backward], axis=-1)  # (..., 8)
+    k = np.argmax(both, axis=-1)
+    gaps = np.take_along_axis(both, k[..., None], axis=-1)[..., 0]
+    sign = np.where(k < 4, 1.0, -1.0)
+    normals = np.take_along_axis(axes, (k % 4)[..., None, None], axis=-2)[..., 0, :]
+    return gaps, normals * sign[..., None]

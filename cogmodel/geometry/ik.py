@@ -59,18 +59,17 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     q = rob.home()
     q[dofs] = np.clip(seed, lo, hi)
     ep = er = np.inf
+    # Weight orientation less (0.1 m per rad) so that position converges first.
+    w = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
+    damping = _DAMPING**2 * np.eye(6)
     for _ in range(_MAX_ITERATIONS):
-        p, rot = rob.hand_pose(q, arm)
+        p, rot, ja, jl = rob.kinematics(q, arm)
         e = np.concatenate([rotation_error(rotation, rot), position - p])
         er, ep = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
         if ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE:
             break
-        ja, jl = rob.jacobian(q, arm)
-        j = np.vstack([ja, jl])
-        # Weight orientation less (0.1 m per rad) so that position converges first.
-        w = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
-        jw, ew = j * w[:, None], e * w
-        dq = jw.T @ np.linalg.solve(jw @ jw.T + _DAMPING**2 * np.eye(6), ew)
+        jw, ew = np.vstack([ja, jl]) * w[:, None], e * w
+        dq = jw.T @ np.linalg.solve(jw @ jw.T + damping, ew)
         step = float(np.max(np.abs(dq)))
         if step > 0.4:
             dq *= 0.4 / step
@@ -83,6 +82,9 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     )
 
 
+#: The straight path is followed in steps of at most this much hand travel (m) and turn (rad),
+#: and at most ``_FOLLOW_STEPS`` of them: short moves (waypoints) take a single step.
+_FOLLOW_STRIDE = (0.08, 0.5)
 _FOLLOW_STEPS = 4
 
 
@@ -94,10 +96,15 @@ def _follow(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarr
     q[rob.arm_dofs(arm)] = seed
     p0, r0 = rob.hand_pose(q, arm)
     w = rotation_error(rotation, r0)
+    travel = max(
+        float(np.linalg.norm(position - p0)) / _FOLLOW_STRIDE[0],
+        float(np.linalg.norm(w)) / _FOLLOW_STRIDE[1],
+    )
+    n_steps = min(_FOLLOW_STEPS, max(1, int(np.ceil(travel))))
     res = None
-    for k in range(1, _FOLLOW_STEPS + 1):
-        s = k / _FOLLOW_STEPS
-        goal = rotation if k == _FOLLOW_STEPS else _exp(s * w) @ r0
+    for k in range(1, n_steps + 1):
+        s = k / n_steps
+        goal = rotation if k == n_steps else _exp(s * w) @ r0
         res = _solve(arm, p0 + s * (position - p0), goal, seed)
         if not res.ok:
             return res

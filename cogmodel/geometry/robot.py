@@ -201,16 +201,17 @@ class Robot:
             arm: np.array([skel.getDof(f"{arm}_finger{k}").getIndexInSkeleton() for k in (0, 1)])
             for arm in ARMS
         }
-        self._q = None
+        self._q: bytes | None = None  # the positions last set, as bytes (cheap to compare)
 
     def arm_dofs(self, arm: str) -> np.ndarray:
         return self._dofs[arm]
 
     def set(self, q: np.ndarray) -> None:
         """Set the skeleton's positions (skipped when unchanged: DART recomputes lazily anyway)."""
-        if self._q is None or not np.array_equal(self._q, q):
+        key = np.asarray(q, dtype=float).tobytes()
+        if key != self._q:
             self.skeleton.setPositions(q)
-            self._q = np.array(q, copy=True)
+            self._q = key
 
     def hand_pose(self, q: np.ndarray, arm: str) -> tuple[np.ndarray, np.ndarray]:
         """World position of the grasp centre and world rotation of the end-effector frame."""
@@ -246,6 +247,17 @@ class Robot:
         self.set(q)
         j = self.skeleton.getWorldJacobian(self.ee[arm], self.ee_offset)[:, self._dofs[arm]]
         return j[:3], j[3:]
+
+    def kinematics(
+        self, q: np.ndarray, arm: str
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`hand_pose` and :meth:`jacobian` in one query: (position, rotation, angular
+        Jacobian, linear Jacobian) of the grasp centre (the trajectory solver's hot loop)."""
+        self.set(q)
+        t = self.ee[arm].getWorldTransform()
+        rot = t.rotation()
+        j = self.skeleton.getWorldJacobian(self.ee[arm], self.ee_offset)[:, self._dofs[arm]]
+        return rot @ self.ee_offset + t.translation(), rot @ _EE_ROTATION, j[:3], j[3:]
 
     def home(self) -> np.ndarray:
         """A relaxed posture: hands open, pointing down 0.28 m above x = +-0.22 in the plane y = 0.

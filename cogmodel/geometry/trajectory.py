@@ -37,22 +37,27 @@ from functools import cache, lru_cache
 
 import cvxpy as cp
 import numpy as np
+from scipy import sparse
 
 from cogmodel.geometry.collision import (
     TABLE_OBSTACLE,
     Obstacle,
     point_clearances,
     polygon_clearance,
+    polygon_clearances,
 )
 from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.frames import compose, hand_goal, planar_hand
 from cogmodel.geometry.ik import rotation_error, solve_ik
-from cogmodel.geometry.robot import robot
+from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.scene import Block, Pose
 
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
 _PLANAR_WEIGHT = 1.0
+#: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
+#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
+_CLARABEL_SETTINGS = {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6}
 
 
 @dataclass(frozen=True)
@@ -123,17 +128,33 @@ class Segment:
     work: float = 0.0
 
 
+def _smoothness(T: int, n: int) -> sparse.csr_matrix:
+    """Squared accelerations of the (T+1, n) joint path (row-major vector), the start and end
+    repeated (KOMO's prefix, so that the motion starts and ends at rest), as one PSD matrix."""
+    D = sparse.diags([1.0, -2.0, 1.0], [0, 1, 2], shape=(T - 1, T + 1)).tolil()
+    ends = sparse.lil_matrix((2, T + 1))
+    ends[0, 0], ends[0, 1], ends[1, T - 1], ends[1, T] = -1.0, 1.0, -1.0, 1.0
+    D = sparse.vstack([D, ends]).tocsr()
+    return sparse.kron(D.T @ D, sparse.identity(n)).tocsr()
+
+
 class _Program:
-    """The parametrised QP for a structure; re-solved with new Parameter values each iteration."""
+    """The parametrised QP for a structure; re-solved with new Parameter values each iteration.
+
+    Written so that cvxpy hands Clarabel the QP as it is: the smoothness cost is one constant
+    quadratic form of the joint vector, limits are two-sided linear rows (``abs`` would add an
+    auxiliary variable per entry), and only the planarity residuals get auxiliary variables.
+    """
 
     def __init__(self, n_arms: int, rows: int, depart: tuple[bool, ...], arrive, settings):
         T, k, n = settings.steps, settings.waypoint_steps, 6 * n_arms
-        self.Q = cp.Variable((T + 1, n))
+        self.x = cp.Variable((T + 1) * n)
+        self.Q = cp.reshape(self.x, (T + 1, n), order="C")
         self.q0 = cp.Parameter(n)
-        self.qbar = cp.Parameter((T + 1, n))
-        self.delta = cp.Parameter(nonneg=True)
-        self.lo = cp.Parameter(n)
-        self.hi = cp.Parameter(n)
+        # Joint limits intersected with the trust region around the last iterate, per step.
+        self.lo = cp.Parameter((T + 1, n))
+        self.hi = cp.Parameter((T + 1, n))
+        self.limits: tuple[np.ndarray, np.ndarray] = (np.empty(n), np.empty(n))
         self.end_A = [cp.Parameter((6, 6)) for _ in range(n_arms)]
         self.end_c = [cp.Parameter(6) for _ in range(n_arms)]
         self.dep_A = [cp.Parameter((3, 6)) if d else None for d in depart]
@@ -147,25 +168,19 @@ class _Program:
         self.P = cp.Parameter(((T - 1) * m, n))
         self.p = cp.Parameter((T - 1) * m)
         Q = self.Q
-        acc = Q[2:] - 2 * Q[1:-1] + Q[:-2]
-        planar = sum(
-            cp.sum_squares(self.P[t * m : (t + 1) * m] @ Q[t + 1] - self.p[t * m : (t + 1) * m])
-            for t in range(T - 1)
-        )
-        objective = (
-            cp.sum_squares(acc)
-            + cp.sum_squares(Q[1] - Q[0])
-            + cp.sum_squares(Q[T] - Q[T - 1])
-            + _PLANAR_WEIGHT * planar
+        residual = cp.Variable((T - 1) * m)
+        objective = cp.quad_form(self.x, _smoothness(T, n), assume_PSD=True) + (
+            _PLANAR_WEIGHT * cp.sum_squares(residual)
         )
         vmax = robot().velocity[robot().arm_dofs("handL")]
-        vstep = np.tile(vmax, n_arms) * settings.dt
+        vstep = np.ones((T, 1)) @ (np.tile(vmax, n_arms) * settings.dt).reshape(1, n)
+        step = Q[1:] - Q[:-1]
         cons = [
             Q[0] == self.q0,
             self.lo <= Q,
             self.hi >= Q,
-            cp.abs(Q[1:] - Q[:-1]) <= np.ones((T, 1)) @ vstep.reshape(1, n),
-            cp.abs(Q - self.qbar) <= self.delta,
+            step <= vstep,
+            step >= -vstep,
         ]
         for a in range(n_arms):
             sl = slice(6 * a, 6 * a + 6)
@@ -177,13 +192,15 @@ class _Program:
         for t in range(T - 1):
             rs = slice(t * rows, (t + 1) * rows)
             cons.append(self.G[rs] @ Q[t + 1] >= self.h[rs])
+            ms = slice(t * m, (t + 1) * m)
+            cons.append(residual[ms] == self.P[ms] @ Q[t + 1] - self.p[ms])
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self) -> str:
         try:
             # No warm start: a reused Clarabel solver keeps internal state between solves, which
             # made results depend on the order plans were solved in (reports must not).
-            self.problem.solve(solver=cp.CLARABEL, warm_start=False)
+            self.problem.solve(solver=cp.CLARABEL, warm_start=False, **_CLARABEL_SETTINGS)
         except cp.error.SolverError as exc:
             return f"solver error: {exc}"
         return self.problem.status
@@ -201,43 +218,16 @@ def _rows_per_arm(n_held: int) -> int:
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
-    return np.array([[0.0, -r[2], r[1]], [r[2], 0.0, -r[0]], [-r[1], r[0], 0.0]])
-
-
-@dataclass
-class _ArmState:
-    """Kinematics of one arm at one step of the current iterate."""
-
-    p: np.ndarray  # grasp centre, 3D
-    rot: np.ndarray
-    ja: np.ndarray  # 3 x 6
-    jl: np.ndarray  # 3 x 6
-    hand: Pose
-
-    def point(self, r_world: np.ndarray) -> np.ndarray:
-        """Linear Jacobian (3 x 6) of a point rigidly attached to the hand at offset r_world."""
-        return self.jl - _skew(r_world) @ self.ja
-
-
-def _kinematics(q: np.ndarray, arm: str) -> _ArmState:
-    rob = robot()
-    p, rot = rob.hand_pose(q, arm)
-    ja, jl = rob.jacobian(q, arm)
-    return _ArmState(p, rot, ja, jl, planar_hand(p, rot))
-
-
-def _probe_clearances(kin: dict, rects: np.ndarray) -> dict:
-    """Clearances (gaps, normals) of every palm and wrist sphere from every block, in one go."""
-    if not len(rects):
-        return {}
-    keys, points, radii = [], [], []
-    for (t, arm), ks in kin.items():
-        for i, (back, radius) in enumerate(_probe_offsets()):
-            keys.append((t, arm, i))
-            points.append((ks.p - ks.rot[:, 2] * back)[[0, 2]])
-            radii.append(radius)
-    gaps, normals = point_clearances(np.array(points), np.array(radii), rects)
-    return {key: (gaps[n], normals[n]) for n, key in enumerate(keys)}
+    """Cross-product matrices of vectors r (..., 3): shape (..., 3, 3)."""
+    z = np.zeros(r.shape[:-1])
+    return np.stack(
+        [
+            np.stack([z, -r[..., 2], r[..., 1]], axis=-1),
+            np.stack([r[..., 2], z, -r[..., 0]], axis=-1),
+            np.stack([-r[..., 1], r[..., 0], z], axis=-1),
+        ],
+        axis=-2,
+    )
 
 
 def _probe_offsets() -> tuple[tuple[float, float], ...]:
@@ -291,229 +281,330 @@ def _pair_windows(spec: SegmentSpec) -> dict[tuple[int, int], tuple[bool, bool]]
     return out
 
 
-def _assemble(spec, Qbar, obstacles, windows, pairs, rows):
-    """Collision and planarity rows of every step, linearised at the iterate Qbar (T+1, 16)."""
-    rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
+class _ArmPath:
+    """One moving arm along an iterate, every step t = 0..T at once.
+
+    Grasp centre ``p`` (T+1, 3), rotation ``rot`` (T+1, 3, 3), angular and linear Jacobians
+    ``ja``, ``jl`` (T+1, 3, 6), planar hand poses ``hand`` (T+1, 3); the palm and wrist probe
+    centres ``probes`` (T+1, 2, 3) with their linear Jacobians ``probe_j`` (T+1, 2, 3, 6); per held
+    block its corners (T+1, 4, 2) and their x-z Jacobians (T+1, 4, 2, 6).
+    """
+
+    def __init__(self, am: ArmMotion, Q: np.ndarray) -> None:
+        rob = robot()
+        self.dofs = rob.arm_dofs(am.arm)
+        self.qa = Q[:, self.dofs]
+        frames = [rob.kinematics(q, am.arm) for q in Q]
+        self.p = np.array([f[0] for f in frames])
+        self.rot = np.array([f[1] for f in frames])
+        self.ja = np.array([f[2] for f in frames])
+        self.jl = np.array([f[3] for f in frames])
+        approach = self.rot[:, :, 2]
+        self.hand = np.stack(
+            [self.p[:, 0], self.p[:, 2], np.arctan2(approach[:, 0], -approach[:, 2])], axis=1
+        )
+        backs = np.array([back for back, _ in _probe_offsets()])
+        offsets = -approach[:, None, :] * backs[None, :, None]  # (T+1, 2, 3)
+        self.probes = self.p[:, None] + offsets
+        self.probe_j = self._point_jacobians(offsets)
+        self.corners, self.corner_j = [], []
+        c, s = np.cos(self.hand[:, 2]), np.sin(self.hand[:, 2])
+        for block, rel in am.held:
+            angle = self.hand[:, 2] + rel.angle
+            centre = self.hand[:, :2] + np.stack(
+                [c * rel.x - s * rel.z, s * rel.x + c * rel.z], axis=1
+            )
+            hw, hh = block.width / 2, block.height / 2
+            local = np.array([[-hw, -hh], [hw, -hh], [hw, hh], [-hw, hh]])
+            ca, sa = np.cos(angle), np.sin(angle)
+            rotation = np.stack([np.stack([ca, -sa], -1), np.stack([sa, ca], -1)], -2)
+            corners = np.einsum("tij,kj->tki", rotation, local) + centre[:, None]
+            r3 = (
+                np.stack(
+                    [
+                        corners[..., 0],
+                        np.broadcast_to(self.p[:, None, 1], corners.shape[:2]),
+                        corners[..., 1],
+                    ],
+                    axis=-1,
+                )
+                - self.p[:, None]
+            )
+            self.corners.append(corners)
+            self.corner_j.append(self._point_jacobians(r3)[:, :, [0, 2]])
+
+    def _point_jacobians(self, r: np.ndarray) -> np.ndarray:
+        """Linear Jacobians (T+1, K, 3, 6) of points rigidly attached to the hand at world
+        offsets ``r`` (T+1, K, 3) from the grasp centre: v = jl qdot + omega x r."""
+        return self.jl[:, None] - np.einsum("tkij,tjc->tkic", _skew(r), self.ja)
+
+
+class _Iterate:
+    """Kinematics and clearances of one trajectory iterate, computed once: the linearisation
+    around it, its constraint violations and its end-effector errors all read them."""
+
+    def __init__(self, spec: SegmentSpec, Q: np.ndarray, obstacles: list[Obstacle]) -> None:
+        self.Q = Q
+        self.rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
+        self.arms = [_ArmPath(am, Q) for am in spec.arms]
+        m = len(self.rects)
+        radii = np.array([radius for _, radius in _probe_offsets()])
+        self.probe_gaps, self.probe_normals, self.held_gaps, self.held_normals = [], [], [], []
+        for path in self.arms:
+            if m:
+                pts = path.probes[..., [0, 2]].reshape(-1, 2)
+                gaps, normals = point_clearances(pts, np.tile(radii, len(Q)), self.rects)
+                self.probe_gaps.append(gaps.reshape(len(Q), 2, m))
+                self.probe_normals.append(normals.reshape(len(Q), 2, m, 2))
+            hg, hn = [], []
+            for corners in path.corners:
+                if m:
+                    gaps, normals = polygon_clearances(corners[:, None], self.rects[None])
+                else:
+                    gaps, normals = np.zeros((len(Q), 0)), np.zeros((len(Q), 0, 2))
+                hg.append(gaps)
+                hn.append(normals)
+            self.held_gaps.append(hg)
+            self.held_normals.append(hn)
+        rob = robot()
+        moving = {am.arm for am in spec.arms}
+        #: Palms of the arms that do not move in this segment (their joints are Q[0]'s).
+        self.idle_palms = []
+        for arm in ARMS:
+            if arm not in moving:
+                p, rot = rob.hand_pose(Q[0], arm)
+                self.idle_palms.append(p - rot[:, 2] * _probe_offsets()[0][0])
+
+    def pair_clearance(self, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """Clearance (T+1,) and separating normal (T+1, 2) of two held blocks (flat indices)."""
+        flat = [c for path in self.arms for c in path.corners]
+        return polygon_clearances(flat[pair[0]], flat[pair[1]])
+
+
+def _skip_masks(spec, obstacles, windows) -> list[list[np.ndarray]]:
+    """Per arm and held block, (T+1, M + 1) booleans: obstacle (the last: the table) exempt at
+    step t because the block touches it at the start (t <= k) or the end (t >= T - k)."""
+    T, k = spec.settings.steps, spec.settings.waypoint_steps
+    names = [ob.name for ob in obstacles] + ["table"]
+    t = np.arange(T + 1)[:, None]
+    out = []
+    for per_block in windows:
+        masks = []
+        for touch0, touch1 in per_block:
+            in0 = np.array([name in touch0 for name in names])[None]
+            in1 = np.array([name in touch1 for name in names])[None]
+            masks.append((in0 & (t <= k)) | (in1 & (t >= T - k)))
+        out.append(masks)
+    return out
+
+
+def _assemble(spec, it: _Iterate, skips, pairs, rows):
+    """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
+    h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
-    rob = robot()
     n_arms = len(spec.arms)
     n = 6 * n_arms
-    probes = _probe_offsets()
-    moving = {am.arm for am in spec.arms}
-    idle = [a for a in ("handL", "handR") if a not in moving]
-    idle_palms = []
-    for a in idle:
-        p, rot = rob.hand_pose(Qbar[0], a)
-        idle_palms.append(p - rot[:, 2] * probes[0][0])
-    kin = {(t, am.arm): _kinematics(Qbar[t], am.arm) for t in range(1, T) for am in spec.arms}
-    clear = _probe_clearances(kin, rects)
-    Gs, hs, Ps, ps = [], [], [], []
-    for t in range(1, T):
-        G = np.zeros((rows, n))
-        h = np.full(rows, -1.0)
-        P = np.zeros((2 * n_arms, n))
-        pv = np.zeros(2 * n_arms)
-        r = 0
-        palms = []
-        carried = []
-        for a, am in enumerate(spec.arms):
-            sl = slice(6 * a, 6 * a + 6)
-            qa = Qbar[t][rob.arm_dofs(am.arm)]
-            ks = kin[(t, am.arm)]
-            approach = ks.rot[:, 2]
-            for i, (back, radius) in enumerate(probes):
-                centre = ks.p - approach * back
-                jp = ks.point(centre - ks.p)
-                if i == 0:
-                    palms.append((centre, jp, sl, qa))
-                c2 = centre[[0, 2]]
-                j2 = jp[[0, 2]]
-                if len(rects):
-                    gaps, normals = clear[(t, am.arm, i)]
-                    for i_ob in np.argsort(gaps, kind="stable")[:_NEAREST]:
-                        if gaps[i_ob] < _ACTIVATION:
-                            nj = normals[i_ob] @ j2
-                            G[r, sl] = nj
-                            h[r] = st.clearance - gaps[i_ob] + nj @ qa
-                        r += 1
-                r += max(0, _NEAREST - len(rects))
-                G[r, sl] = j2[1]
-                h[r] = radius + st.clearance - c2[1] + j2[1] @ qa
-                r += 1
-            for (touch0, touch1), corners in zip(
-                windows[a], _held_corners(am, ks.hand), strict=True
-            ):
-                jc = [ks.point(np.array([c[0], ks.p[1], c[1]]) - ks.p)[[0, 2]] for c in corners]
-                carried.append((sl, qa, corners, jc))
-                skip = (touch0 if t <= k else set()) | (touch1 if t >= T - k else set())
-                cand = [
-                    (polygon_clearance(corners, ob), ob) for ob in obstacles if ob.name not in skip
-                ]
-                cand.sort(key=lambda gn: gn[0][0])
-                for (gap, normal), ob in cand[:_NEAREST]:
-                    if gap < _ACTIVATION:
-                        support = ob.support(normal)
-                        for c, j in zip(corners, jc, strict=True):
-                            G[r, sl] = normal @ j
-                            h[r] = st.tolerance + support - normal @ c + normal @ j @ qa
-                            r += 1
-                    else:
-                        r += 4
-                r += 4 * (_NEAREST - len(cand[:_NEAREST]))
-                for c, j in zip(corners, jc, strict=True):
-                    if "table" not in skip:
-                        G[r, sl] = j[1]
-                        h[r] = -c[1] + j[1] @ qa
-                    r += 1
-            # Planarity of a loaded hand: the closing axis y_h stays on world y, so the held
-            # blocks stay in the image plane; linearised via d(y_h) = omega x y_h.
-            if not am.held:
-                continue
-            y_h = ks.rot[:, 1]
-            jw = -_skew(y_h) @ ks.ja  # d(y_h) = omega x y_h = -[y_h]x omega
-            P[2 * a : 2 * a + 2, sl] = jw[[0, 2]]
-            pv[2 * a : 2 * a + 2] = jw[[0, 2]] @ qa - np.array([y_h[0], y_h[2]])
-        # Blocks held by the two moving hands stay apart (unless they touch at that end).
-        for (i, j), (touch0, touch1) in pairs.items():
-            s0, q0, ca, ja = carried[i]
-            s1, q1, cb, jb = carried[j]
-            gap, nrm = polygon_clearance(ca, Obstacle("", cb))
-            if gap < _ACTIVATION and not (touch0 and t <= k) and not (touch1 and t >= T - k):
-                star = int(np.argmax(cb @ nrm))
-                for c, jac in zip(ca, ja, strict=True):
-                    G[r, s0] = nrm @ jac
-                    G[r, s1] = -nrm @ jb[star]
-                    h[r] = (
-                        st.tolerance
-                        - (nrm @ c - nrm @ cb[star])
-                        + nrm @ jac @ q0
-                        - nrm @ jb[star] @ q1
+    ts = np.arange(1, T)
+    nt = len(ts)
+    G = np.zeros((nt, rows, n))
+    h = np.full((nt, rows), -1.0)
+    P = np.zeros((nt, 2 * n_arms, n))
+    pv = np.zeros((nt, 2 * n_arms))
+    m = len(it.rects)
+    r = 0
+
+    def rows_from(jac: np.ndarray, normal: np.ndarray, gap: np.ndarray, margin, qa, sl, active):
+        """Fill row r: normal . (J dq) >= margin - gap, where active (else a void row)."""
+        nj = np.einsum("ti,tic->tc", normal, jac)
+        G[:, r, sl] = np.where(active[:, None], nj, 0.0)
+        h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), -1.0)
+
+    for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
+        sl = slice(6 * a, 6 * a + 6)
+        qa = path.qa[ts]
+        for i, (_, radius) in enumerate(_probe_offsets()):
+            j2 = path.probe_j[ts, i][:, [0, 2]]
+            if m:
+                gaps = it.probe_gaps[a][ts, i]
+                normals = it.probe_normals[a][ts, i]
+                order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+                for slot in range(order.shape[1]):
+                    ob = order[:, slot]
+                    gap = gaps[np.arange(nt), ob]
+                    rows_from(
+                        j2,
+                        normals[np.arange(nt), ob],
+                        gap,
+                        st.clearance,
+                        qa,
+                        sl,
+                        gap < _ACTIVATION,
                     )
                     r += 1
-            else:
-                r += 4
-        # Palm separation: between the two moving palms, or from the idle one.
-        if len(palms) == 2:
-            (c0, j0, s0, q0), (c1, j1, s1, q1) = palms
-            d = c0 - c1
-            dist = float(np.linalg.norm(d))
-            if dist < st.separation + _ACTIVATION:
-                nrm = d / max(dist, 1e-9)
-                G[r, s0] = nrm @ j0
-                G[r, s1] = -nrm @ j1
-                h[r] = st.separation - dist + nrm @ j0 @ q0 - nrm @ j1 @ q1
-        else:
-            c0, j0, s0, q0 = palms[0]
-            for other in idle_palms:
-                d = c0 - other
-                dist = float(np.linalg.norm(d))
-                if dist < st.separation + _ACTIVATION:
-                    nrm = d / max(dist, 1e-9)
-                    G[r, s0] = nrm @ j0
-                    h[r] = st.separation - dist + nrm @ j0 @ q0
-        r += 1
-        assert r == rows, (r, rows)
-        Gs.append(G)
-        hs.append(h)
-        Ps.append(P)
-        ps.append(pv)
-    return Gs, hs, Ps, ps
+            r += max(0, _NEAREST - m)
+            # Above the table: z - J_z dq >= radius + clearance.
+            c_z = path.probes[ts, i, 2]
+            G[:, r, sl] = j2[:, 1]
+            h[:, r] = radius + st.clearance - c_z + np.einsum("tc,tc->t", j2[:, 1], qa)
+            r += 1
+        for b, (corners, cj) in enumerate(zip(path.corners, path.corner_j, strict=True)):
+            corners, cj = corners[ts], cj[ts]
+            skip = skips[a][b][ts]
+            gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
+            normals = it.held_normals[a][b][ts]
+            order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+            for slot in range(_NEAREST):
+                if slot >= order.shape[1]:
+                    r += 4
+                    continue
+                ob = order[:, slot]
+                gap = gaps[np.arange(nt), ob]
+                normal = normals[np.arange(nt), ob]
+                support = np.einsum("tcj,tj->tc", it.rects[ob], normal).max(axis=1)
+                for c in range(4):
+                    # normal . corner >= support + tolerance, linearised.
+                    rows_from(
+                        cj[:, c],
+                        normal,
+                        np.einsum("tj,tj->t", normal, corners[:, c]) - support,
+                        st.tolerance,
+                        qa,
+                        sl,
+                        gap < _ACTIVATION,
+                    )
+                    r += 1
+            on_table = ~skip[:, m]
+            for c in range(4):
+                rows_from(
+                    cj[:, c], np.tile([0.0, 1.0], (nt, 1)), corners[:, c, 1], 0.0, qa, sl, on_table
+                )
+                r += 1
+        # Planarity of a loaded hand: the closing axis y_h stays on world y, so the held
+        # blocks stay in the image plane; linearised via d(y_h) = omega x y_h.
+        if am.held:
+            y_h = path.rot[ts, :, 1]
+            jw = -np.einsum("tij,tjc->tic", _skew(y_h), path.ja[ts])[:, [0, 2]]
+            P[:, 2 * a : 2 * a + 2, sl] = jw
+            pv[:, 2 * a : 2 * a + 2] = np.einsum("tic,tc->ti", jw, qa) - y_h[:, [0, 2]]
+    # Blocks held by the two moving hands stay apart (unless they touch at that end).
+    if pairs:
+        flat = [
+            (6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))
+        ]
+        for (i, j), (touch0, touch1) in pairs.items():
+            (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
+            s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
+            gap, nrm = it.pair_clearance((i, j))
+            gap, nrm = gap[ts], nrm[ts]
+            active = (gap < _ACTIVATION) & ~(touch0 & (ts <= k)) & ~(touch1 & (ts >= T - k))
+            cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
+            star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
+            cb_star = cb[np.arange(nt), star]
+            nb = np.einsum("tj,tjc->tc", nrm, jb[np.arange(nt), star])
+            ca, ja = p0.corners[b0][ts], p0.corner_j[b0][ts]
+            q0, q1 = p0.qa[ts], p1.qa[ts]
+            for c in range(4):
+                na = np.einsum("tj,tjc->tc", nrm, ja[:, c])
+                G[:, r, s0] = np.where(active[:, None], na, 0.0)
+                G[:, r, s1] = np.where(active[:, None], -nb, 0.0)
+                value = (
+                    st.tolerance
+                    - np.einsum("tj,tj->t", nrm, ca[:, c] - cb_star)
+                    + np.einsum("tc,tc->t", na, q0)
+                    - np.einsum("tc,tc->t", nb, q1)
+                )
+                h[:, r] = np.where(active, value, -1.0)
+                r += 1
+    # Palm separation: between the two moving palms, or from the idle one.
+    palm = [
+        (6 * a, path.probes[ts, 0], path.probe_j[ts, 0], path.qa[ts])
+        for a, path in enumerate(it.arms)
+    ]
+    others = [(None, np.broadcast_to(p, (nt, 3)), None, None) for p in it.idle_palms]
+    (o0, c0, j0, q0), (o1, c1, j1, q1) = (palm + others)[:2]
+    d = c0 - c1
+    dist = np.linalg.norm(d, axis=1)
+    nrm = d / np.maximum(dist, 1e-9)[:, None]
+    active = dist < st.separation + _ACTIVATION
+    n0 = np.einsum("ti,tic->tc", nrm, j0)
+    G[:, r, o0 : o0 + 6] = np.where(active[:, None], n0, 0.0)
+    value = st.separation - dist + np.einsum("tc,tc->t", n0, q0)
+    if o1 is not None:
+        n1 = np.einsum("ti,tic->tc", nrm, j1)
+        G[:, r, o1 : o1 + 6] = np.where(active[:, None], -n1, 0.0)
+        value = value - np.einsum("tc,tc->t", n1, q1)
+    h[:, r] = np.where(active, value, -1.0)
+    r += 1
+    assert r == rows, (r, rows)
+    return G, h, P, pv
 
 
-def _violations(spec, Q, obstacles, windows, pairs) -> tuple[float, str]:
-    """Largest true constraint violation (m) along a trajectory and what it is."""
-    rects = np.array([ob.corners for ob in obstacles]).reshape(-1, 4, 2)
+def _violations(spec, it: _Iterate, obstacles, skips, pairs) -> tuple[float, str]:
+    """Largest true constraint violation (m) along the iterate's steps 1..T-1 and what it is."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
-    rob = robot()
-    probes = _probe_offsets()
-    worst, what = 0.0, ""
-    moving = [am.arm for am in spec.arms]
-    kin = {(t, am.arm): _kinematics(Q[t], am.arm) for t in range(1, T) for am in spec.arms}
-    clear = _probe_clearances(kin, rects)
-    for t in range(1, T):
-        palms = {}
-        for a, am in enumerate(spec.arms):
-            ks = kin[(t, am.arm)]
-            approach = ks.rot[:, 2]
-            for i, (back, radius) in enumerate(probes):
-                centre = ks.p - approach * back
-                if i == 0:
-                    palms[am.arm] = centre
-                label = f"{am.arm} {'palm' if i == 0 else 'wrist'}"
-                if radius - centre[2] > worst:
-                    worst, what = radius - centre[2], f"{label} hits the table"
-                if len(rects):
-                    gaps = clear[(t, am.arm, i)][0]
-                    j = int(np.argmin(gaps))
-                    if -gaps[j] > worst:
-                        worst, what = -float(gaps[j]), f"{label} hits {obstacles[j].name}"
-            for (touch0, touch1), corners, (block, _) in zip(
-                windows[a], _held_corners(am, ks.hand), am.held, strict=True
-            ):
-                skip = (touch0 if t <= k else set()) | (touch1 if t >= T - k else set())
-                for ob in [*obstacles, TABLE_OBSTACLE]:
-                    if ob.name in skip:
-                        continue
-                    gap = polygon_clearance(corners, ob)[0]
-                    if -gap > worst:
-                        worst, what = -gap, f"held block {block.name} hits {ob.name}"
-            tilt = float(np.linalg.norm(np.cross(ks.rot[:, 1], [0.0, 1.0, 0.0])))
-            if am.held and tilt > st.out_of_plane and tilt > worst:
-                worst, what = tilt, f"{am.arm} turns out of the image plane"
-        if pairs:
-            flat = [
-                (am.held[i][0].name, c)
-                for am in spec.arms
-                for i, c in enumerate(_held_corners(am, kin[(t, am.arm)].hand))
-            ]
-            for (i, j), (touch0, touch1) in pairs.items():
-                if (touch0 and t <= k) or (touch1 and t >= T - k):
-                    continue
-                gap = polygon_clearance(flat[i][1], Obstacle("", flat[j][1]))[0]
-                if -gap > worst:
-                    worst, what = -gap, f"held blocks {flat[i][0]} and {flat[j][0]} collide"
-        others = [a for a in ("handL", "handR") if a not in moving]
-        for a in others:
-            p, rot = rob.hand_pose(Q[t], a)
-            palms[a] = p - rot[:, 2] * probes[0][0]
-        if len(palms) == 2:
-            dist = float(np.linalg.norm(palms["handL"] - palms["handR"]))
-            if st.separation - dist > max(worst, st.tolerance):
-                worst, what = st.separation - dist, "the hands come too close"
-    return worst, what
+    ts = np.arange(1, T)
+    found: list[tuple[float, str]] = [(0.0, "")]
+    names = [ob.name for ob in obstacles]
+    for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
+        for i, (_, radius) in enumerate(_probe_offsets()):
+            label = f"{am.arm} {'palm' if i == 0 else 'wrist'}"
+            found.append((float(np.max(radius - path.probes[ts, i, 2])), f"{label} hits the table"))
+            if len(it.rects):
+                gaps = it.probe_gaps[a][ts, i]
+                t, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+                found.append((-float(gaps[t, j]), f"{label} hits {names[j]}"))
+        for b, (block, _) in enumerate(am.held):
+            skip = skips[a][b][ts]
+            table = path.corners[b][ts, :, 1].min(axis=1)
+            gaps = np.concatenate([it.held_gaps[a][b][ts], table[:, None]], axis=1)
+            gaps = np.where(skip, np.inf, gaps)
+            t, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+            found.append(
+                (-float(gaps[t, j]), f"held block {block.name} hits {[*names, 'table'][j]}")
+            )
+        if am.held:
+            tilt = np.linalg.norm(np.cross(path.rot[ts, :, 1], [0.0, 1.0, 0.0]), axis=1).max()
+            if tilt > st.out_of_plane:
+                found.append((float(tilt), f"{am.arm} turns out of the image plane"))
+    flat = [block.name for am in spec.arms for block, _ in am.held]
+    for (i, j), (touch0, touch1) in pairs.items():
+        gap = it.pair_clearance((i, j))[0][ts]
+        exempt = (touch0 & (ts <= k)) | (touch1 & (ts >= T - k))
+        worst = float(np.max(np.where(exempt, -np.inf, -gap)))
+        found.append((worst, f"held blocks {flat[i]} and {flat[j]} collide"))
+    palms = [path.probes[ts, 0] for path in it.arms] + list(it.idle_palms)
+    dist = float(np.min(np.linalg.norm(palms[0] - palms[1], axis=-1)))
+    if st.separation - dist > st.tolerance:
+        found.append((st.separation - dist, "the hands come too close"))
+    return max(found, key=lambda f: f[0])
 
 
-def _end_errors(spec, Q) -> tuple[float, list]:
-    """True goal and waypoint errors of the moving arms, and their linearisations' targets."""
+def _end_errors(spec, it: _Iterate) -> tuple[float, list]:
+    """True goal and waypoint errors of the moving arms, and their linearisations' targets:
+    per arm (goal error (6,), depart error (3,) or None, arrive error (3,) or None)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     rob = robot()
     worst = 0.0
     terms = []
-    for am in spec.arms:
+    for am, path in zip(spec.arms, it.arms, strict=True):
         p_goal = hand_goal(am.goal_hand)[0]
         # The keyframe's own rotation: IK may have turned the symmetric hand half a revolution.
         q_goal = np.array(spec.q_start)
         q_goal[rob.arm_dofs(am.arm)] = am.goal
         r_goal = rob.hand_pose(q_goal, am.arm)[1]
-        ks = _kinematics(Q[T], am.arm)
-        e_end = np.concatenate([rotation_error(r_goal, ks.rot), p_goal - ks.p])
+        e_end = np.concatenate([rotation_error(r_goal, path.rot[T]), p_goal - path.p[T]])
         worst = max(worst, float(np.linalg.norm(e_end[3:])), 0.1 * float(np.linalg.norm(e_end[:3])))
         dep = arr = None
         if am.depart is not None:
-            p0 = rob.hand_pose(Q[0], am.arm)[0]
-            target = p0 + np.array([am.depart[0], 0.0, am.depart[1]])
-            kd = _kinematics(Q[k], am.arm)
-            dep = (kd, target - kd.p)
-            worst = max(worst, float(np.linalg.norm(target - kd.p)))
+            dep = path.p[0] + np.array([am.depart[0], 0.0, am.depart[1]]) - path.p[k]
+            worst = max(worst, float(np.linalg.norm(dep)))
         if am.arrive is not None:
-            target = p_goal + np.array([am.arrive[0], 0.0, am.arrive[1]])
-            kr = _kinematics(Q[T - k], am.arm)
-            arr = (kr, target - kr.p)
-            worst = max(worst, float(np.linalg.norm(target - kr.p)))
-        terms.append((ks, e_end, dep, arr))
+            arr = p_goal + np.array([am.arrive[0], 0.0, am.arrive[1]]) - path.p[T - k]
+            worst = max(worst, float(np.linalg.norm(arr)))
+        terms.append((e_end, dep, arr))
     return worst, terms
 
 
@@ -586,7 +677,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         for b in spec.obstacles
         if b.name not in held_names and b.name not in spec.exempt
     ]
-    windows = _contact_windows(spec, [*obstacles, TABLE_OBSTACLE])
+    skips = _skip_masks(spec, obstacles, _contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
     pairs = _pair_windows(spec)
     rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + 1
     prog = _program(
@@ -598,8 +689,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     )
     dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
     prog.q0.value = np.array(spec.q_start)[dofs]
-    prog.lo.value = rob.lower[dofs]
-    prog.hi.value = rob.upper[dofs]
+    prog.limits = (rob.lower[dofs], rob.upper[dofs])
     # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
     first, guesses = None, []
     for deviation in _VIA_DEVIATIONS:
@@ -607,7 +697,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
         guesses.append(Q0)
-        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, windows, pairs)
+        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, skips, pairs)
         if ok:
             return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
         first = first or (reason, Q, it)
@@ -615,54 +705,54 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
 
 
-def _scp(spec, prog, Qfull, dofs, obstacles, windows, pairs):
+def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs):
     """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
-    rob = robot()
     rows = prog.h.shape[0] // (T - 1)
     reason = "not converged"
-    for it in range(1, st.max_iterations + 1):
-        err, terms = _end_errors(spec, Qfull)
-        for a, (ks, e_end, dep, arr) in enumerate(terms):
-            qa_T = Qfull[T][rob.arm_dofs(spec.arms[a].arm)]
-            A = np.vstack([ks.ja, ks.jl])
+    it = _Iterate(spec, Qfull, obstacles)
+    for iteration in range(1, st.max_iterations + 1):
+        _, terms = _end_errors(spec, it)
+        for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
+            A = np.vstack([path.ja[T], path.jl[T]])
             prog.end_A[a].value = A
-            prog.end_c[a].value = A @ qa_T + e_end
+            prog.end_c[a].value = A @ path.qa[T] + e_end
             if dep is not None:
-                kd, e = dep
-                prog.dep_A[a].value = kd.jl
-                prog.dep_c[a].value = kd.jl @ Qfull[k][rob.arm_dofs(spec.arms[a].arm)] + e
+                prog.dep_A[a].value = path.jl[k]
+                prog.dep_c[a].value = path.jl[k] @ path.qa[k] + dep
             if arr is not None:
-                kr, e = arr
-                prog.arr_A[a].value = kr.jl
-                prog.arr_c[a].value = kr.jl @ Qfull[T - k][rob.arm_dofs(spec.arms[a].arm)] + e
-        Gs, hs, Ps, ps = _assemble(spec, Qfull, obstacles, windows, pairs, rows)
-        prog.G.value = np.vstack(Gs)
-        prog.h.value = np.concatenate(hs)
-        prog.P.value = np.vstack(Ps)
-        prog.p.value = np.concatenate(ps)
-        prog.qbar.value = Qfull[:, dofs]
+                prog.arr_A[a].value = path.jl[T - k]
+                prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
+        G, h, P, p = _assemble(spec, it, skips, pairs, rows)
+        prog.G.value = G.reshape(-1, G.shape[2])
+        prog.h.value = h.reshape(-1)
+        prog.P.value = P.reshape(-1, P.shape[2])
+        prog.p.value = p.reshape(-1)
+        qbar = Qfull[:, dofs]
         # A guess far from feasible (e.g. too fast for the velocity limits) may need a wider
         # trust region: widen it up to twice before giving up.
         for widen in range(3):
-            prog.delta.value = st.trust_region * 3**widen
+            delta = st.trust_region * 3**widen
+            prog.lo.value = np.maximum(prog.limits[0], qbar - delta)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + delta)
             status = prog.solve()
             if status in ("optimal", "optimal_inaccurate"):
                 break
         if status not in ("optimal", "optimal_inaccurate"):
-            reason = f"trajectory program {status} at iteration {it}"
+            reason = f"trajectory program {status} at iteration {iteration}"
             break
         Qfull = Qfull.copy()
         Qfull[:, dofs] = prog.Q.value
-        err, _ = _end_errors(spec, Qfull)
-        viol, what = _violations(spec, Qfull, obstacles, windows, pairs)
+        it = _Iterate(spec, Qfull, obstacles)
+        err, _ = _end_errors(spec, it)
+        viol, what = _violations(spec, it, obstacles, skips, pairs)
         if err < st.tolerance and viol < st.tolerance:
-            return True, "", Qfull, it
-        reason = f"not converged after {it} iterations: " + (
+            return True, "", Qfull, iteration
+        reason = f"not converged after {iteration} iterations: " + (
             f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
         )
-    return False, reason, Qfull, it
+    return False, reason, Qfull, iteration
 
 
 def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
