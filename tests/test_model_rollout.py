@@ -10,9 +10,12 @@ from pathlib import Path
 
 import pytest
 
+from cogmodel.cache import Cache
+from cogmodel.geometry import execute
 from cogmodel.model.predict import ModelRun, run_model
-from cogmodel.model.rollout import rest_of_plan_fails
+from cogmodel.model.rollout import Mode, Rollouts, RolloutSettings, rest_of_plan_fails
 from cogmodel.scene import Pose, ProblemSet, load_problems
+from cogmodel.symbolic import solve
 from cogmodel.variants import FULL_EFFICIENT, SYMBOLIC_EFFICIENT
 
 FACT_PROBLEMS = (7, 8, 34)
@@ -104,3 +107,22 @@ def test_symbolic_variants_compute_no_geometry(
     monkeypatch.setattr(rollout, "check_stability", forbidden)
     run = run_model([problem_set.problem(8)], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path)
     assert run.predictions["symbolic-efficient"].solutions[0].cost
+
+
+def test_an_infeasible_hand_assignment_is_executed_mirrored():
+    """Problem 9's shortest one-hand plan is infeasible for the left hand (the canonical one);
+    the rollout executes it with the right hand instead, and says so."""
+    problem = load_problems().problem(9)
+    plan = min(
+        (p for p in solve(problem, "efficient").plans if p.one_hand),
+        key=lambda p: (p.makespan, len(p.steps)),
+    )
+    assert not execute(plan, problem).feasible
+    mode = Mode(engine="dart", geometry=True)
+    rollouts = Rollouts(problem, Cache(enabled=False), RolloutSettings())
+    out = rollouts.outcome(plan, mode)
+    assert out.mirrored and out.plan == plan
+    assert out.failure is None and out.survived and out.effort > 0
+    strict = Rollouts(problem, Cache(enabled=False), RolloutSettings(mirror_if_infeasible=False))
+    kept = strict.outcome(plan, mode)
+    assert kept.failure == "geometry" and not kept.mirrored

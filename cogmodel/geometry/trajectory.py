@@ -68,7 +68,10 @@ class TrajectorySettings:
     duration: float = 1.0
     waypoint_steps: int = 3
     clearance: float = 0.005
-    separation: float = 0.08
+    #: Least distance between the two palm centres: two palm radii plus the clearance. The palm
+    #: spheres stand for hands 3 cm thick in the image plane, so both hands can grasp two
+    #: neighbouring blocks at once (centres 5 cm apart), as people do.
+    separation: float = 0.045
     tolerance: float = 1e-3
     out_of_plane: float = 0.1
     max_iterations: int = 12

@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Literal
 
 from cogmodel.symbolic.plan import Plan
+
+Failure = Literal["geometry", "fall"]
 
 
 @dataclass(frozen=True)
@@ -24,6 +27,10 @@ class PlanOutcome:
     falls: tuple[int, ...] = ()
     effort: float | None = None
     reason: str | None = None
+    #: Why it was discarded: "geometry" (the body cannot execute it) or "fall" (None: survived).
+    failure: Failure | None = None
+    #: The body executed the plan's mirror image (hands swapped): see ``RolloutSettings``.
+    mirrored: bool = False
 
     @property
     def recoverable_falls(self) -> int:

@@ -246,6 +246,7 @@ SOLUTION_COLUMNS = (
     "recoverable_falls",
     "fall_times",
     "reason",
+    "mirrored",
     "plan",
 )
 PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
@@ -254,7 +255,9 @@ PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", 
 def solution_rows(run: ModelRun) -> list[dict[str, object]]:
     """One row per problem x variant x solution (discarded ones included, with the reason).
 
-    ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion.
+    ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
+    ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
+    geometrically infeasible).
     """
     rows: list[dict[str, object]] = []
     f_cost = FullCost()
@@ -277,6 +280,7 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
                         "recoverable_falls": o.recoverable_falls,
                         "fall_times": " ".join(map(str, o.falls)),
                         "reason": o.reason or "",
+                        "mirrored": o.mirrored,
                         "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
                     }
                 )

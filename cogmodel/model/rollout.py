@@ -33,6 +33,7 @@ from cogmodel.model.outcome import PlanOutcome
 from cogmodel.physics import StabilityResult, StabilitySettings, check_stability
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.plan import Move, Plan
+from cogmodel.symbolic.schedule import mirrored
 from cogmodel.symbolic.state import (
     FIXED,
     FixRule,
@@ -52,10 +53,17 @@ NO_PHYSICS = "none"
 
 @dataclass(frozen=True)
 class RolloutSettings:
-    """Everything a rollout's result depends on besides the plan and problem (part of the keys)."""
+    """Everything a rollout's result depends on besides the plan and problem (part of the keys).
+
+    ``mirror_if_infeasible``: a plan says which hand does what only up to a mirror image (the
+    planner keeps one of each pair), and a person uses whichever assignment the body can do. So
+    when the body cannot execute the plan's own assignment, its mirror image (for a one-hand
+    plan: the other hand) is executed instead, and the outcome records ``mirrored``.
+    """
 
     stability: StabilitySettings = field(default_factory=StabilitySettings)
     geometry: GeometrySettings = field(default_factory=GeometrySettings)
+    mirror_if_infeasible: bool = True
 
 
 @dataclass(frozen=True)
@@ -193,7 +201,15 @@ class Rollouts:
         if key not in self._outcomes:
             if fix_rule not in self._worlds:
                 self._worlds[fix_rule] = world(self.problem, fix_rule=fix_rule)
-            self._outcomes[key] = self._run(plan, mode, self._worlds[fix_rule])
+            w = self._worlds[fix_rule]
+            out = self._run(plan, mode, w)
+            if out.failure == "geometry" and self.settings.mirror_if_infeasible:
+                other = self._run(mirrored(plan), mode, w)
+                if other.failure == "geometry":
+                    out = replace(out, reason=f"{out.reason}; mirrored: {other.reason}")
+                else:
+                    out = replace(other, plan=plan, mirrored=True)
+            self._outcomes[key] = out
         return self._outcomes[key]
 
     def _run(self, plan: Plan, mode: Mode, w: World) -> PlanOutcome:
@@ -209,9 +225,8 @@ class Rollouts:
             node = (lineage, prefix)
             step = self._advance(node, state)
             if not step.feasible:
-                return PlanOutcome(
-                    plan, mode.engine, False, tuple(falls), None, f"t={t}: {step.reason}"
-                )
+                reason = f"t={t}: {step.reason}"
+                return PlanOutcome(plan, mode.engine, False, tuple(falls), None, reason, "geometry")
             effort += step.effort
             state = step.state
             if mode.engine == NO_PHYSICS:
@@ -221,9 +236,8 @@ class Rollouts:
                 continue
             failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, w)
             if failure is not None:
-                return PlanOutcome(
-                    plan, mode.engine, False, tuple(falls), None, f"t={t}: fell, {failure}"
-                )
+                reason = f"t={t}: fell, {failure}"
+                return PlanOutcome(plan, mode.engine, False, tuple(falls), None, reason, "fall")
             falls.append(t)
             state, lineage = check.state, mode.engine
         return PlanOutcome(plan, mode.engine, True, tuple(falls), effort)
