@@ -125,7 +125,11 @@ def _exp(w: np.ndarray) -> np.ndarray:
 
 @lru_cache(maxsize=65536)
 def _cached(
-    arm: str, goal: tuple[float, ...], seeds: tuple[tuple[float, ...], ...], follow: bool
+    arm: str,
+    goal: tuple[float, ...],
+    seeds: tuple[tuple[float, ...], ...],
+    follow: bool,
+    keep_fingers: bool,
 ) -> IKResult:
     position = np.array(goal[:3])
     rotation = np.array(goal[3:]).reshape(3, 3)
@@ -133,32 +137,41 @@ def _cached(
     # gives the same grasp, so either rotation is a solution.
     flipped = rotation @ np.diag([-1.0, -1.0, 1.0])
     rob = robot()
+    q = rob.home()
+    q[rob.arm_dofs(arm)] = seeds[0]
+    closing = rob.hand_pose(q, arm)[1][:, 1]
+    if keep_fingers:
+        # A loaded hand cannot swap its fingers: the block would turn half a revolution.
+        rotation = rotation if rotation[:, 1] @ closing >= 0 else flipped
     best: IKResult | None = None
     for n, seed in enumerate(seeds):
         q = rob.home()
         q[rob.arm_dofs(arm)] = seed
         current = rob.hand_pose(q, arm)[1]
-        goals = sorted((rotation, flipped), key=lambda g: -float(np.trace(g @ current.T)))
+        goals = [rotation] if keep_fingers else [rotation, flipped]
+        goals.sort(key=lambda g: -float(np.trace(g @ current.T)))
         # From the caller's seed (the arm's current joints), first follow the hand's path: the
         # solution connected to where the arm is, not one across a wrist flip.
         tries = [(_follow, g) for g in goals] if follow and n == 0 else []
         for solve, g in [*tries, *((_solve, g) for g in goals)]:
             res = solve(arm, position, g, np.array(seed))
             if res.ok:
-                return _nearest_equivalent(arm, res, np.array(seeds[0]))
+                return _nearest_equivalent(arm, res, np.array(seeds[0]), keep_fingers)
             if best is None or res.position_error < best.position_error:
                 best = res
     assert best is not None
     return best
 
 
-def _nearest_equivalent(arm: str, res: IKResult, seed: np.ndarray) -> IKResult:
+def _nearest_equivalent(
+    arm: str, res: IKResult, seed: np.ndarray, keep_fingers: bool = False
+) -> IKResult:
     """Of the joint vectors that give the same grasp, the one nearest to ``seed``.
 
     The wrist (elbow roll, wrist pitch, wrist roll) is a roll-pitch-roll chain whose axes meet
     at the wrist, so (r1, p, r2) and (r1 + pi, -p, r2 + pi) place the hand identically; and a
-    half turn of the wrist roll swaps the two alike fingers. Picking the nearest avoids wrist
-    flips that no motion could follow.
+    half turn of the wrist roll swaps the two alike fingers (not allowed with ``keep_fingers``).
+    Picking the nearest avoids wrist flips that no motion could follow.
     """
     rob = robot()
     dofs = rob.arm_dofs(arm)
@@ -171,7 +184,7 @@ def _nearest_equivalent(arm: str, res: IKResult, seed: np.ndarray) -> IKResult:
     best, best_d = q, distance(q)
     for flip in (0, 1):
         for k1 in (-1, 0, 1):
-            for k2 in (-2, -1, 0, 1, 2):
+            for k2 in (-2, 0, 2) if keep_fingers else (-2, -1, 0, 1, 2):
                 c = q.copy()
                 c[3] += (flip + 2 * k1) * np.pi
                 c[4] = -c[4] if flip else c[4]
@@ -198,16 +211,22 @@ def _seeds(arm: str) -> tuple[tuple[float, ...], ...]:
 
 
 def solve_ik(
-    arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarray | None = None
+    arm: str,
+    position: np.ndarray,
+    rotation: np.ndarray,
+    seed: np.ndarray | None = None,
+    keep_fingers: bool = False,
 ) -> IKResult:
     """Joint angles of ``arm`` that put its grasp centre at ``position`` with ``rotation``.
 
     ``seed`` (the arm's current six angles) is tried first -- following the hand's straight path
     from there, then directly -- then fixed fallback seeds; the first converged solution wins,
-    else the closest failure is returned with ``ok=False``.
+    else the closest failure is returned with ``ok=False``. An empty hand may reach the goal
+    with its fingers swapped (the same grasp); ``keep_fingers`` (a hand holding blocks, with a
+    ``seed``) keeps each finger on its side of the block.
     """
     goal = tuple(np.round(np.concatenate([position, rotation.ravel()]), 9).tolist())
     seeds = _seeds(arm)
     if seed is not None:
         seeds = (tuple(np.round(np.asarray(seed, dtype=float), 9).tolist()), *seeds)
-    return _cached(arm, goal, seeds, seed is not None)
+    return _cached(arm, goal, seeds, seed is not None, keep_fingers and seed is not None)

@@ -93,8 +93,8 @@ def hand_blocker(hand: Pose, blocks: Iterable[Block], clearance: float) -> str |
     return None
 
 
-def _ik(arm: str, hand: Pose, seed: np.ndarray) -> tuple[float, ...] | None:
-    res = solve_ik(arm, *hand_goal(hand), seed=seed)
+def _ik(arm: str, hand: Pose, seed: np.ndarray, loaded: bool = False) -> tuple[float, ...] | None:
+    res = solve_ik(arm, *hand_goal(hand), seed=seed, keep_fingers=loaded)
     return res.q if res.ok else None
 
 
@@ -234,7 +234,7 @@ def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, antici
         if q is None:
             reason = f"inverse kinematics finds no {arm} pose to grasp {move.obj}"
             continue
-        if after is not None and _ik(arm, after, np.array(q)) is None:
+        if after is not None and _ik(arm, after, np.array(q), loaded=True) is None:
             reason = f"inverse kinematics finds no {arm} pose to fix {move.obj}"
             continue
         return Keyframe(hand, q, grasp)
@@ -311,7 +311,7 @@ def release_keyframe(
         if blocker is not None:
             reason = f"cannot {what}: the palm or wrist hits {blocker}"
             continue
-        q = _ik(arm, hand, seed)
+        q = _ik(arm, hand, seed, loaded=True)
         if q is None:
             reason = f"inverse kinematics finds no {arm} pose to {what}"
             continue

@@ -633,13 +633,13 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         dep = start_hand
         if am.depart is not None:
             dep = Pose(start_hand.x + am.depart[0], start_hand.z + am.depart[1], start_hand.angle)
-            res = solve_ik(am.arm, *hand_goal(dep), seed=start)
+            res = solve_ik(am.arm, *hand_goal(dep), seed=start, keep_fingers=bool(am.held))
             if res.ok:
                 knots[k] = np.array(res.q)
         arr = am.goal_hand
         if am.arrive is not None:
             arr = Pose(arr.x + am.arrive[0], arr.z + am.arrive[1], arr.angle)
-            res = solve_ik(am.arm, *hand_goal(arr), seed=goal)
+            res = solve_ik(am.arm, *hand_goal(arr), seed=goal, keep_fingers=bool(am.held))
             if res.ok:
                 knots[T - k] = np.array(res.q)
         below = max(
@@ -653,7 +653,7 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         mid = (knots.get(k, start) + knots.get(T - k, goal)) / 2
         best = None
         for seed in (mid, knots.get(k, start), knots.get(T - k, goal)):
-            res = solve_ik(am.arm, *hand_goal(via), seed=seed)
+            res = solve_ik(am.arm, *hand_goal(via), seed=seed, keep_fingers=bool(am.held))
             dev = float(np.max(np.abs(np.array(res.q) - mid)))
             if res.ok and dev < max_deviation and (best is None or dev < best[0]):
                 best = (dev, np.array(res.q))
