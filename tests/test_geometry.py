@@ -245,3 +245,23 @@ def test_results_do_not_depend_on_the_order_plans_are_solved_in() -> None:
         return {plan: round(execute(plan, problem).effort, 9) for plan in order}
 
     assert efforts(plans) == efforts(tuple(reversed(plans)))
+
+
+def test_a_parked_stack_keeps_clear_of_its_passengers_target_places():
+    from cogmodel.geometry.keyframes import grasp_keyframe, release_keyframe
+    from cogmodel.scene import load_problems
+    from cogmodel.scene.planar import contact
+
+    problem = load_problems().problem(30)  # R lies on Y: R's target is beside Y's pick-up place
+    scene, rob, s = problem.initial, robot(), GeometrySettings()
+    seed = np.array(robot().home())[rob.arm_dofs("handL")]
+    clearance = s.trajectory.clearance
+    grasp = Move("grasp", "Y", "handL", carried=("R",))
+    kf = grasp_keyframe("handL", grasp, scene, problem, seed, clearance, 0.0)
+    park = Move("place", "Y", "handL", "table", carried=("R",))
+    out = release_keyframe("handL", park, kf.grasp, scene, problem, np.array(kf.q), clearance, 0.01)
+    for name, pose in out.placed:
+        corners = scene.block(name).moved(pose).corners()
+        for other in problem.target.blocks:
+            if other.name != name:
+                assert contact(corners, other.corners()).gap >= 0.01, (name, other.name)

@@ -297,9 +297,15 @@ def release_keyframe(
             continue
         placed = grasp.poses(hand)
         if move.kind == "place" and move.support == TABLE:
-            # A parking place keeps clear of the blocks and of every other block's target place.
-            blocker = _overlap(placed, scene, held, gap) or _overlap(
-                placed, problem.target, held, gap
+            # A parking place keeps clear of the blocks and of every block's target place but
+            # its own (a passenger parked on its own target is fine, on another's is not).
+            blocker = _overlap(placed, scene, held, gap) or next(
+                (
+                    b
+                    for n, p in placed.items()
+                    if (b := _overlap({n: p}, problem.target, {n}, gap)) is not None
+                ),
+                None,
             )
         else:
             blocker = _overlap(placed, scene, held, -tol.penetration - 1e-3)
