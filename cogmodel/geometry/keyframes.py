@@ -1,7 +1,7 @@
 """Keyframes: where the hand must be at the end of a move, and how it holds what it carries.
 
-* Grasp(obj): the grasp centre on the block's long axis (at its centre or 3 cm to either side),
-  the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen: the
+* Grasp(obj): the grasp centre on the block's long axis (at its centre or up to 4 cm to either
+  side), the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen: the
   most upright one that splits the rotation the block needs until its Fix, keeps the palm and
   wrist clear of every block now and at the Fix (among the other blocks' target poses and, where
   possible, their current ones), and that inverse kinematics reaches (at the Fix too).
@@ -31,8 +31,14 @@ from cogmodel.symbolic.plan import Move
 
 #: Largest hand tilt from vertical (rad): beyond it the forearm would sweep the table.
 MAX_TILT = 1.35
-_OFFSETS = (0.0, 0.03, -0.03)
-_TILT_STEPS = (0.0, 0.5, -0.5, 1.0, -1.0)
+#: Grasp grid: offsets of the grasp centre along the block's long axis (m) and tilt steps (rad)
+#: from the split tilt. The coarse grid is tried first, so that a grasp it finds stays as it
+#: was; the fine one (in between and beyond) only where the coarse one has no legal grasp.
+_COARSE_GRID = ((0.0, 0.03, -0.03), (0.0, 0.5, -0.5, 1.0, -1.0))
+_FINE_GRID = (
+    (0.0, 0.015, -0.015, 0.03, -0.03, 0.04, -0.04),
+    tuple(k * 0.25 * sign for k in range(6) for sign in ((1,) if k == 0 else (1, -1))),
+)
 
 
 @dataclass(frozen=True)
@@ -185,17 +191,20 @@ def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, antici
         if not move.carried:  # a lone box looks the same turned half a revolution
             deltas.append(wrap(d + math.pi))
         deltas = [x for x in deltas if abs(x) <= 2 * MAX_TILT]
-    candidates = []
-    for delta in deltas:
-        for s in _OFFSETS:
-            for step in _TILT_STEPS:
-                phi = -delta / 2 + step
-                phi_after = phi + delta
-                if abs(phi) > MAX_TILT or abs(phi_after) > MAX_TILT:
-                    continue
-                cost = max(abs(phi), abs(phi_after)) + 2 * abs(s)
-                candidates.append((cost, s, phi, delta))
-    candidates.sort()
+    candidates: list[tuple[float, float, float, float]] = []
+    for offsets, steps in (_COARSE_GRID, _FINE_GRID):
+        tier = []
+        for delta in deltas:
+            for s in offsets:
+                for step in steps:
+                    phi = -delta / 2 + step
+                    phi_after = phi + delta
+                    if abs(phi) > MAX_TILT or abs(phi_after) > MAX_TILT:
+                        continue
+                    cost = max(abs(phi), abs(phi_after)) + 2 * abs(s)
+                    tier.append((cost, s, phi, delta))
+        tried = set(candidates)
+        candidates += sorted(c for c in tier if c not in tried)
     goal_outline = problem.target.block(move.obj).corners()
     staying = [
         b
