@@ -265,3 +265,39 @@ def test_a_parked_stack_keeps_clear_of_its_passengers_target_places():
         for other in problem.target.blocks:
             if other.name != name:
                 assert contact(corners, other.corners()).gap >= 0.01, (name, other.name)
+
+
+def test_an_idle_hand_lifts_its_load_clear_of_a_block_placed_where_it_was():
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(23)  # a tower R, Y, B
+    plan = plan_of(problem, [[g("B", "handL"), g("Y", "handR")], [place("B", "R", "handL")]])
+    motion = execute(plan, problem)
+    assert motion.feasible, motion.reason
+    after = motion.configurations[-1]
+    b, y = after.block("B"), after.block("Y")
+    assert after.block("R").pose.z < b.pose.z < y.pose.z  # B on R where Y was, Y held above it
+    assert y.pose.z - b.pose.z >= b.height  # clear of B, not in it
+    assert "Y" in motion.held[-1]
+
+
+def test_an_idle_hand_at_a_block_it_released_gives_way_to_the_other_hand():
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(25)
+    plan = plan_of(
+        problem,
+        [
+            [g("B", "handL"), g("R", "handR")],
+            [place("B", "table", "handL"), fix("R", "table", "handR")],
+            [g("B", "handL")],
+            [fix("B", "R", "handL")],
+        ],
+    )
+    motion = execute(plan, problem)
+    assert motion.feasible, motion.reason
+    steps = len(motion.trajectory) - 1
+    per = steps // plan.makespan
+    right = motion.hands["handR"]
+    # handR has no move at t=3, yet its hand leaves the block it fixed at t=2
+    assert np.linalg.norm(right[3 * per, :2] - right[2 * per, :2]) > 0.03

@@ -1,8 +1,8 @@
 """Keyframes: where the hand must be at the end of a move, and how it holds what it carries.
 
 * Grasp(obj): the grasp centre on the block's long axis (at its centre or up to 4 cm to either
-  side), the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen: the
-  most upright one that splits the rotation the block needs until its Fix, keeps the palm and
+  side), the hand tilted by ``phi``. A front/back pinch holds at any tilt, so the tilt is chosen:
+  the most upright one that splits the rotation the block needs until its Fix, keeps the palm and
   wrist clear of every block now and at the Fix (among the other blocks' target poses and, where
   possible, their current ones), and that inverse kinematics reaches (at the Fix too).
 * Place(obj, table): the free table place nearest to where the block was picked up (the proxy for

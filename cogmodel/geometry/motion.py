@@ -20,6 +20,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from cogmodel.geometry.frames import hand_goal, planar_hand
+from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.keyframes import (
     Grasp,
     Keyframe,
@@ -36,7 +38,8 @@ from cogmodel.geometry.trajectory import (
     TrajectorySettings,
     solve_segment,
 )
-from cogmodel.scene import Pose, Problem, Scene, relations
+from cogmodel.scene import Block, Pose, Problem, Scene, relations
+from cogmodel.scene.planar import contact
 from cogmodel.symbolic.plan import Move, Plan
 
 
@@ -73,8 +76,6 @@ class MotionState:
 
     def hand(self, arm: str) -> Pose:
         """The planar pose of a hand."""
-        from cogmodel.geometry.frames import planar_hand
-
         return planar_hand(*robot().hand_pose(np.array(self.q), arm))
 
 
@@ -129,6 +130,91 @@ def _offset(hand: Pose, distance: float) -> tuple[float, float]:
     return (-distance * math.sin(hand.angle), distance * math.cos(hand.angle))
 
 
+def _shifted(hand: Pose, dx: float, dz: float) -> Pose:
+    return Pose(hand.x + dx, hand.z + dz, hand.angle)
+
+
+#: An idle palm nearer than the separation plus this to a moving hand's keyframe or waypoint
+#: palms gives way: the moving hand's path bends around it only within that margin.
+_GIVE_WAY_MARGIN = 0.03
+
+
+def _give_way(
+    state: MotionState,
+    arm: str,
+    moving_palms: list[np.ndarray],
+    placed: list[Block],
+    settings: GeometrySettings,
+) -> ArmMotion | None:
+    """The motion of an idle arm that is in the moving hands' way, as a person moves it: an
+    empty hand whose palm comes near the moving palms (at their keyframes and waypoints) moves
+    away (backing off first if still at the block it released); a loaded hand whose load
+    overlaps where a block is released (or whose palm is in the way) lifts the load clear.
+    None if the arm is not in the way (it stays put) or cannot reach the pose."""
+    hand = state.hand(arm)
+    room = settings.trajectory.separation + _GIVE_WAY_MARGIN
+
+    def distance(pose: Pose) -> float:
+        palm = probes(pose)[0][0]
+        return min((float(np.linalg.norm(palm - p)) for p in moving_palms), default=np.inf)
+
+    near = distance(hand) < room
+    grasp = state.grasp(arm)
+    held: tuple = ()
+    if grasp is not None:
+        load = [state.scene.block(n) for n in grasp.names]
+        rise = _rise_over(load, placed, settings)
+        if rise is None and not near:
+            return None
+        goal = _shifted(hand, 0.0, settings.lift if rise is None else rise)
+        held = tuple((b, r) for b, (_, r) in zip(load, grasp.held, strict=True))
+        depart: tuple[float, float] | None = (0.0, settings.lift)
+        width = state.scene.block(grasp.obj).depth / 2
+        fingers = (width, width)
+    elif near:
+        # Backed off along the approach axis (if still at a block), straight up, or towards
+        # the arm's resting side; the first that leaves room, else the one that leaves most.
+        depart = _offset(hand, settings.approach) if arm in state.at_block else None
+        back = depart or (0.0, 0.0)
+        home = planar_hand(*robot().hand_pose(robot().home(), arm))
+        side = math.copysign(settings.approach, home.x - hand.x)
+        up = settings.approach + settings.lift
+        goals = [
+            _shifted(hand, back[0], back[1] + settings.lift),
+            _shifted(hand, 0.0, up),
+            _shifted(hand, side, up),
+        ]
+        goal = next((g for g in goals if distance(g) >= room), max(goals, key=distance))
+        if distance(goal) <= distance(hand):
+            return None
+        fingers = (FINGER_OPEN, FINGER_OPEN)
+    else:
+        return None
+    dofs = robot().arm_dofs(arm)
+    res = solve_ik(arm, *hand_goal(goal), seed=np.array(state.q)[dofs])
+    if not res.ok:
+        return None
+    start = tuple(float(v) for v in np.array(state.q)[dofs])
+    return ArmMotion(arm, start, res.q, goal, held, depart, None, fingers)
+
+
+def _rise_over(load: list[Block], placed: list[Block], settings: GeometrySettings) -> float | None:
+    """How far a held load must rise to clear released blocks it overlaps (at their final
+    poses or a set-down height above): over their tops by the lift and the place gap."""
+    gap = settings.place_gap
+    lifted = [b.moved(_shifted(b.pose, 0.0, settings.lift)) for b in placed]
+    hit = [
+        p
+        for p, up in zip(placed, lifted, strict=True)
+        if any(contact(b.corners(), o.corners()).gap < gap for b in load for o in (p, up))
+    ]
+    if not hit:
+        return None
+    top = max(float(c[:, 1].max()) for p in hit for c in [p.corners()])
+    bottom = min(float(c[:, 1].min()) for b in load for c in [b.corners()])
+    return top - bottom + settings.lift + gap
+
+
 def advance(
     state: MotionState,
     moves: tuple[Move, ...],
@@ -170,9 +256,20 @@ def advance(
                     if other.hand != m.hand and other.kind != "grasp"
                     for n in state.grasp(other.hand).names
                 )
-                kf = release_keyframe(
-                    m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap, in_flight
-                )
+                args = (m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap)
+                try:
+                    kf = release_keyframe(*args, in_flight)
+                except KeyframeError:
+                    # An idle hand's load in the way is lifted clear of the release (below).
+                    idle_load = frozenset(
+                        n
+                        for a, g in state.grasps
+                        if a not in {x.hand for x in moves}
+                        for n in g.names
+                    )
+                    if not idle_load:
+                        raise
+                    kf = release_keyframe(*args, in_flight | idle_load)
                 scene = scene.with_poses(dict(kf.placed))
             keyframes[m.hand] = kf
             palms[m.hand] = probes(kf.hand)[0][0]
@@ -182,6 +279,7 @@ def advance(
     arms = []
     exempt: set[str] = set()
     rel = relations(state.scene)
+    moving_palms: list[np.ndarray] = []
     for m in sorted(moves, key=lambda m: m.hand):
         kf = keyframes[m.hand]
         start_hand = state.hand(m.hand)
@@ -212,6 +310,21 @@ def advance(
                 fingers,
             )
         )
+        moving_palms.append(probes(kf.hand)[0][0])
+        for base, off in ((start_hand, depart), (kf.hand, arrive)):
+            if off is not None:
+                moving_palms.append(probes(_shifted(base, *off))[0][0])
+    placed = [state.scene.block(n).moved(p) for kf in keyframes.values() for n, p in kf.placed]
+    for arm in ARMS:
+        if arm in keyframes:
+            continue
+        way = _give_way(state, arm, moving_palms, placed, settings)
+        if way is not None:
+            arms.append(way)
+            g = state.grasp(arm)
+            for n in g.names if g is not None else ():
+                exempt |= set(rel.supported_by(n)) - set(g.names)
+    arms.sort(key=lambda am: am.arm)
     moving_held = {n for am in arms for b, _ in am.held for n in [b.name]}
     spec = SegmentSpec(
         tuple(arms),
@@ -226,8 +339,13 @@ def advance(
     effort, work = seg.effort, seg.work
 
     grasps = dict(state.grasps)
-    at_block = [a for a in state.at_block if a not in keyframes]
+    moved = {am.arm for am in arms}
+    at_block = [a for a in state.at_block if a not in moved]
     final_poses = {}
+    for am in arms:
+        g = grasps.get(am.arm)
+        if am.arm not in keyframes and g is not None:  # a load lifted out of the way
+            final_poses.update(g.poses(am.goal_hand))
     for m in moves:
         kf = keyframes[m.hand]
         if m.kind == "grasp":
