@@ -55,7 +55,7 @@ def _frees(w: World, pre: Entry, z: int, later: Move) -> bool:
     if later.kind == "fix":
         base = w.single_support(obj) if w.fix_rule == "relative" else None
         if base is not None and w.names[base] in pre[1]:
-            return pre[2] == 2 or (z, obj) in w.rel_conflicts
+            return pre[2] >= 2 or (z, obj) in w.rel_conflicts
         return occupies(w, pre, z, obj)
     return later.support != TABLE and later.support in pre[1]
 

@@ -7,11 +7,19 @@ initial and target support relations (read off the metric scenes by
 
 * ``("f",)`` -- fixed: at its target pose on its target supports; never grasped again (under the
   ``relative`` rule below it may still ride along on its support);
-* ``("h", k)`` -- held by hand ``World.hands[k]``;
+* ``("h", k, status)`` -- held by hand ``World.hands[k]``; ``status`` is the one it had when
+  grasped (the grasp does not turn it);
 * ``("r", supports, status)`` -- resting, not final, on ``supports`` (``table`` and/or block
   names). ``status`` says what is known of its pose: 0 = still at its initial pose (never moved),
   1 = moved only as a passenger (its pose relative to its supports is the initial one),
-  2 = placed by a hand (its pose is "somewhere" on its support).
+  2 = placed by a hand (its pose is "somewhere" on its support, turned upright or lying: a Place
+  sets a block down the nearest stable way), 3 = its angle is unknown: disturbed (it lost a
+  support it leaned on or bridged; where it lands and how it lies is for the physics to say), or
+  set down by a hand since (upright or lying, but which is unknown).
+
+What a state knows of a block's *angle* follows (:func:`known_angle`): the initial one (status 0
+and 1: a passenger only rides on moves that do not turn it, below), the initial one turned to the
+nearest upright or lying angle (status 2), the target one (fixed), or nothing (status 3).
 
 Which hand holds what follows from the entries. Rules (the lead's decisions, see the issue):
 
@@ -19,17 +27,28 @@ Which hand holds what follows from the entries. Rules (the lead's decisions, see
   block. Every block resting only on ``obj`` (transitively: on obj or on its passengers) rides
   along: the move is a multi-block move and ``Move.carried`` lists the passengers. A block that
   rests partly on a moving block and partly on something staying (leaning on it, a bridge over
-  it) does not ride along: it keeps its other supports and is *disturbed* (status 2, pose
+  it) does not ride along: it keeps its other supports and is *disturbed* (status 3, pose
   unknown) -- it may fall, which the physics layer judges (the paper's recoverable falls), and the
   plan moves it later. Two blocks leaning on each other can thus be grasped one by each hand.
 * ``Place(obj, support, hand)``: a non-final placement on the table or on a block that is not held,
-  not riding on a held block and has a clear top (nothing rests on it).
+  not riding on a held block, has a clear top (nothing rests on it) and is known to be upright or
+  lying: the upper face of a tilted block is an edge or the end face it leans with (problem 10,
+  B leaning on R), and no block stays on it. A disturbed block (angle unknown) is not ruled out:
+  the physics layer sees where it comes to rest, and the state rebuilt from there knows.
 * ``Fix(obj, support, hand)``: the final placement at the target pose. Allowed when every target
   support is the table or a fixed block (except partners in a support cycle, such as two blocks
   leaning on each other: see :attr:`World.needs`) and the target place is free (below).
   ``support`` is the first block among the target supports (the block leaned on, one pier of a
   bridge), else ``table``. Passengers that rode rigidly on ``obj`` since the start and thereby
   arrive at their own target pose (a whole tower moved at once) become fixed with it.
+* Passengers do not turn. A Fix or Place that carries passengers must not turn ``obj`` by more
+  than the angle tolerance (modulo a half turn: a box turned half a revolution looks the same),
+  unless -- for a Fix -- every passenger thereby lands at its own target pose: otherwise the
+  passengers would turn with ``obj`` into a neighbour, the table, or off it (problem 34: Y lying
+  -> upright with R on it). A Place turns a tilted block to the nearest stable angle, so a tilted
+  block carries nothing onto a Place. Where the state does not know ``obj``'s angle (it was
+  disturbed), neither move may carry passengers: conservatively, the turn may be a quarter
+  (problem 8: R knocked over by Grasp(B) lies, its target is upright).
 * The ``relative`` Fix rule (``fix_rule="relative"``) reads the paper literally instead: its
   world is a linked list of objects placed relative to their parents, and Fig. 3C/D fix R onto Y
   while Y is still to be moved (then carry R along with Y). Under it, a block whose only target
@@ -92,8 +111,10 @@ class World:
     judges whether that is stable). ``conflicts`` holds pairs ``(z, obj)`` of block indices: block
     z at its initial pose overlaps obj's target outline. ``rigid_lands`` holds pairs ``(x, obj)``:
     a passenger x carried rigidly on obj from x's initial pose lands on x's target pose when obj
-    is fixed. ``fix_rule`` and ``rel_conflicts`` (pairs ``(z, obj)``: z at its initial pose on
-    obj's support overlaps obj's target place on that support) serve the ``relative`` Fix rule.
+    is fixed. ``angles`` and ``target_angles``: each block's pose angle in the start and the
+    target scene; ``angle_tolerance``: the scenes' (see :func:`known_angle`). ``fix_rule`` and
+    ``rel_conflicts`` (pairs ``(z, obj)``: z at its initial pose on obj's support overlaps obj's
+    target place on that support) serve the ``relative`` Fix rule.
     """
 
     problem: int
@@ -104,6 +125,9 @@ class World:
     conflicts: frozenset[tuple[int, int]]
     rigid_lands: frozenset[tuple[int, int]]
     start: State
+    angles: tuple[float, ...]
+    target_angles: tuple[float, ...]
+    angle_tolerance: float
     fix_rule: FixRule = "final"
     rel_conflicts: frozenset[tuple[int, int]] = frozenset()
 
@@ -285,7 +309,7 @@ def world_from_scene(
         if n in final:
             start.append(FIXED)
         elif n in hand_of:
-            start.append(("h", hand_of[n]))
+            start.append(("h", hand_of[n], 0))
         else:
             start.append(("r", supports[n], 0))
     return World(
@@ -300,6 +324,9 @@ def world_from_scene(
         conflicts=frozenset(conflicts),
         rigid_lands=frozenset(lands),
         start=tuple(start),
+        angles=tuple(blocks[n].pose.angle for n in names),
+        target_angles=tuple(goals[n].pose.angle for n in names),
+        angle_tolerance=tol.angle,
         fix_rule=fix_rule,
         rel_conflicts=frozenset(rel_conflicts),
     )
@@ -392,10 +419,99 @@ def final_blocks(w: World, state: State) -> set[int]:
     return final
 
 
+def _stable(angle: float) -> float:
+    """The upright or lying angle nearest to ``angle``: how a Place sets a block down."""
+    return round(angle / (math.pi / 2)) * (math.pi / 2)
+
+
+def _fix_angle(w: World, state: State, i: int) -> float | None:
+    """The angle block i has once fixed: its target angle, or under the ``relative`` rule its
+    target angle relative to its support's wherever that is (None: the support's is unknown)."""
+    base = w.single_support(i) if w.fix_rule == "relative" else None
+    if base is None:
+        return w.target_angles[i]
+    a = known_angle(w, state, base)
+    return None if a is None else w.target_angles[i] + a - w.target_angles[base]
+
+
+def known_angle(w: World, state: State, i: int) -> float | None:
+    """Block i's pose angle as far as the state knows it (None: unknown). A held block keeps
+    the status it was grasped with; see the module notes."""
+    e = state[i]
+    if e == FIXED:
+        return _fix_angle(w, state, i)
+    status = e[2]
+    if status <= 1:
+        return w.angles[i]
+    return _stable(w.angles[i]) if status == 2 else None
+
+
+def _tilted(w: World, angle: float) -> bool:
+    """Neither upright nor lying within the angle tolerance."""
+    a = abs(reduced_angle(angle))
+    return w.angle_tolerance < a < math.pi / 2 - w.angle_tolerance
+
+
+def _landing(w: World, state: State, i: int, riding: list[int]) -> set[int]:
+    """The passengers of i that arrive at their own target pose when i is fixed: those that rode
+    rigidly on i since the start and land there (``World.rigid_lands``), and the fixed ones
+    (under the ``relative`` rule: at their target pose relative to their support)."""
+    rigid = {w.names[i]}
+    grew = True
+    while grew:
+        grew = False
+        for j in riding:
+            e = state[j]
+            if e[0] == "r" and e[2] <= 1 and w.names[j] not in rigid and set(e[1]) & rigid:
+                rigid.add(w.names[j])
+                grew = True
+    return {
+        j for j in riding if state[j] == FIXED or (w.names[j] in rigid and (j, i) in w.rigid_lands)
+    }
+
+
+def _turn_blocked(w: World, state: State, i: int, riding: list[int], kind: str) -> str | None:
+    """Why fixing or placing block i would turn its passengers with it (None if it would not).
+
+    The turn is taken modulo a half turn (how far the box turns, not the hand); a Fix may turn
+    i anyway if every passenger lands at its own target pose."""
+    if not riding:
+        return None
+    name, a = w.names[i], known_angle(w, state, i)
+    goal = (None if a is None else _stable(a)) if kind == "place" else _fix_angle(w, state, i)
+    if a is not None and goal is not None:
+        turn = reduced_angle(goal - a)
+        if abs(turn) <= w.angle_tolerance:
+            return None
+        why = f"{name} turns by {abs(turn):.2f} rad"
+    else:
+        why = f"how far {name} turns is unknown (disturbed)"
+    stray = sorted(set(riding) - (_landing(w, state, i, riding) if kind == "fix" else set()))
+    if not stray:
+        return None
+    return f"it carries {', '.join(w.names[j] for j in stray)}, which would turn with it ({why})"
+
+
+def _support_blocked(w: World, state: State, j: int) -> str | None:
+    """Why block j's top is no place to put a block down, as far as its known angle goes. A
+    disturbed block is not ruled out: it falls, and where it comes to rest is for the physics
+    layer to say (a state rebuilt from the settled scene knows its angle)."""
+    a = known_angle(w, state, j)
+    if a is not None and _tilted(w, a):
+        return f"{w.names[j]} is tilted: its top is an edge or an end face"
+    return None
+
+
 def _fix_blocked(w: World, state: State, i: int, riding: list[int]) -> str | None:
     base = w.single_support(i) if w.fix_rule == "relative" else None
     if base is not None:
-        return _relative_fix_blocked(w, state, i, riding, base)
+        reason = _relative_fix_blocked(w, state, i, riding, base)
+    else:
+        reason = _final_fix_blocked(w, state, i, riding)
+    return reason or _turn_blocked(w, state, i, riding, "fix")
+
+
+def _final_fix_blocked(w: World, state: State, i: int, riding: list[int]) -> str | None:
     final = final_blocks(w, state) if w.fix_rule == "relative" else None
     for s in w.needs[i]:
         if state[s] != FIXED or (final is not None and s not in final):
@@ -419,7 +535,7 @@ def _relative_fix_blocked(
         if z == i or z in riding or e[0] != "r":
             continue
         if name in e[1]:
-            if e[2] == 2 or (z, i) in w.rel_conflicts:
+            if e[2] >= 2 or (z, i) in w.rel_conflicts:
                 return f"its target place on {name} is taken by {w.names[z]}"
         elif absolute and occupies(w, e, z, i):
             return f"its target place is taken by {w.names[z]}"
@@ -442,7 +558,7 @@ def why_not(w: World, state: State, move: Move) -> str | None:
         if i in _in_hands(w, state):
             return f"{move.obj} is held or rides on a held block"
         return None
-    if entry != ("h", k):
+    if entry[:2] != ("h", k):
         return f"{move.hand} does not hold {move.obj}"
     if move.kind == "fix":
         if move.support is not None and move.support != w.fix_support(i):
@@ -451,16 +567,19 @@ def why_not(w: World, state: State, move: Move) -> str | None:
         return None if reason is None else f"cannot fix {move.obj}: {reason}"
     if move.kind == "place":
         s = move.support
+        if s != TABLE and (s not in w.index or s == move.obj):
+            return f"cannot place {move.obj} on {s!r}"
+        reason = _turn_blocked(w, state, i, load(w, state, i), "place")
+        if reason is not None:
+            return f"cannot place {move.obj}: {reason}"
         if s == TABLE:
             return None
-        if s not in w.index or s == move.obj:
-            return f"cannot place {move.obj} on {s!r}"
         j = w.index[s]
         if j in _in_hands(w, state):
             return f"{s} is held or rides on a held block"
         if _has_on_top(w, state, j):
             return f"{s} does not have a clear top"
-        return None
+        return _support_blocked(w, state, j)
     return f"unknown move kind {move.kind!r}"
 
 
@@ -491,36 +610,26 @@ def apply_unchecked(w: World, state: State, move: Move) -> tuple[State, Move]:
     moving = {w.names[j] for j in [*riding, i]}
     for j, e in enumerate(state):
         if e[0] == "r" and j not in riding and j != i and moving & set(e[1]):
-            new[j] = ("r", tuple(s for s in e[1] if s not in moving), 2)
+            new[j] = ("r", tuple(s for s in e[1] if s not in moving), 3)
     if move.kind == "grasp":
         for j in riding:
             if state[j] != FIXED:
                 new[j] = ("r", state[j][1], max(state[j][2], 1))
-        new[i] = ("h", k)
+        new[i] = ("h", k, state[i][2])
         return tuple(new), Move("grasp", move.obj, move.hand, None, carried)
     if move.kind == "place":
-        new[i] = ("r", (move.support,), 2)
+        new[i] = ("r", (move.support,), 2 if state[i][2] <= 2 else 3)
         return tuple(new), Move("place", move.obj, move.hand, move.support, carried)
     new[i] = FIXED
     # Passengers that rode rigidly on obj since the start may land on their own target pose.
-    rigid = {w.names[i]}
+    landing = _landing(w, state, i, riding)
     grew = True
     while grew:
         grew = False
-        for j in riding:
-            e = new[j]
-            if e[0] == "r" and e[2] <= 1 and w.names[j] not in rigid and set(e[1]) & rigid:
-                rigid.add(w.names[j])
-                grew = True
-    grew = True
-    while grew:
-        grew = False
-        for j in riding:
+        for j in landing:
             e = new[j]
             if (
                 e[0] == "r"
-                and w.names[j] in rigid
-                and (j, i) in w.rigid_lands
                 and set(e[1]) == set(w.target_supports[j])
                 and all(new[s] == FIXED for s in w.needs[j])
             ):
@@ -557,8 +666,16 @@ def legal_moves(
             moves.append(Move("fix", obj, hand, w.fix_support(i), carried))
             if plan_set == "efficient":
                 continue
+        if _turn_blocked(w, state, i, riding, "place") is not None:
+            continue
         moves.append(Move("place", obj, hand, TABLE, carried))
         for j, e in enumerate(state):
-            if j != i and j not in busy and e[0] != "h" and not _has_on_top(w, state, j):
+            if (
+                j != i
+                and j not in busy
+                and e[0] != "h"
+                and not _has_on_top(w, state, j)
+                and _support_blocked(w, state, j) is None
+            ):
                 moves.append(Move("place", obj, hand, w.names[j], carried))
     return moves
