@@ -485,7 +485,7 @@ def _turn_blocked(w: World, state: State, i: int, riding: list[int], kind: str) 
             return None
         why = f"{name} turns by {abs(turn):.2f} rad"
     else:
-        why = f"how far {name} turns is unknown (disturbed)"
+        why = f"{name} was disturbed: how far it turns is unknown"
     stray = sorted(set(riding) - (_landing(w, state, i, riding) if kind == "fix" else set()))
     if not stray:
         return None
