@@ -7,8 +7,9 @@ initial and target support relations (read off the metric scenes by
 
 * ``("f",)`` -- fixed: at its target pose on its target supports; never grasped again (under the
   ``relative`` rule below it may still ride along on its support);
-* ``("h", k, status)`` -- held by hand ``World.hands[k]``; ``status`` is the one it had when
-  grasped (the grasp does not turn it);
+* ``("h", k, status)`` -- held by hand ``World.hands[k]``; ``status`` keeps what the grasped
+  block's status told of its angle (the grasp does not turn it): 0 = its initial angle, 2 = that
+  angle set upright or lying (where the two differ), 3 = unknown;
 * ``("r", supports, status)`` -- resting, not final, on ``supports`` (``table`` and/or block
   names). ``status`` says what is known of its pose: 0 = still at its initial pose (never moved),
   1 = moved only as a passenger (its pose relative to its supports is the initial one),
@@ -434,9 +435,17 @@ def _fix_angle(w: World, state: State, i: int) -> float | None:
     return None if a is None else w.target_angles[i] + a - w.target_angles[base]
 
 
+def _angle_status(w: World, i: int, status: int) -> int:
+    """The part of block i's status that tells its angle (held entries keep only that, so the
+    search does not tell apart states that differ in nothing else)."""
+    if status <= 1 or (status == 2 and math.isclose(_stable(w.angles[i]), w.angles[i])):
+        return 0
+    return status
+
+
 def known_angle(w: World, state: State, i: int) -> float | None:
-    """Block i's pose angle as far as the state knows it (None: unknown). A held block keeps
-    the status it was grasped with; see the module notes."""
+    """Block i's pose angle as far as the state knows it (None: unknown); see the module
+    notes."""
     e = state[i]
     if e == FIXED:
         return _fix_angle(w, state, i)
@@ -615,7 +624,7 @@ def apply_unchecked(w: World, state: State, move: Move) -> tuple[State, Move]:
         for j in riding:
             if state[j] != FIXED:
                 new[j] = ("r", state[j][1], max(state[j][2], 1))
-        new[i] = ("h", k, state[i][2])
+        new[i] = ("h", k, _angle_status(w, i, state[i][2]))
         return tuple(new), Move("grasp", move.obj, move.hand, None, carried)
     if move.kind == "place":
         new[i] = ("r", (move.support,), 2 if state[i][2] <= 2 else 3)
