@@ -1,9 +1,8 @@
 """The minimal plans of the paper's problems are executable by the robot (slow: about 2 minutes).
 
 People execute every one of these plans easily, so an infeasible one is a limitation of the robot
-model or the solver; the ones not solved yet are listed in ``KNOWN_INFEASIBLE`` (strict xfail,
-so that fixing one shows up). As in the model's rollouts, a plan counts as executable when its
-own hand assignment or its mirror image is.
+model or the solver. As in the model's rollouts, a plan counts as executable when its own hand
+assignment or its mirror image is.
 """
 
 from __future__ import annotations
@@ -13,12 +12,6 @@ import pytest
 from cogmodel.geometry import execute
 from cogmodel.scene import load_problems
 from cogmodel.symbolic import mirrored, solve
-
-#: (problem, kind) -> why the robot cannot execute the plan yet.
-KNOWN_INFEASIBLE: dict[tuple[int, str], str] = {
-    (26, "two"): "Y carrying B must turn a quarter; the only grasps clear of B and R now "
-    "need a tilt past 1.35 rad at the Fix",
-}
 
 PROBLEMS = load_problems()
 CASES = [(p.id, kind) for p in PROBLEMS.problems for kind in ("one", "two")]
@@ -31,19 +24,7 @@ def minimal_plan(problem, kind: str):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(
-    ("problem_id", "kind"),
-    [
-        pytest.param(
-            pid,
-            kind,
-            marks=pytest.mark.xfail(strict=True, reason=KNOWN_INFEASIBLE[(pid, kind)])
-            if (pid, kind) in KNOWN_INFEASIBLE
-            else (),
-        )
-        for pid, kind in CASES
-    ],
-)
+@pytest.mark.parametrize(("problem_id", "kind"), CASES)
 def test_minimal_plan_is_executable(problem_id, kind):
     problem = PROBLEMS.problem(problem_id)
     plan = minimal_plan(problem, kind)
