@@ -20,7 +20,10 @@ from cogmodel.geometry.robot import robot
 #: Convergence: grasp centre within 0.1 mm and orientation within 1 mrad of the goal.
 POSITION_TOLERANCE = 1e-4
 ROTATION_TOLERANCE = 1e-3
-_MAX_ITERATIONS = 100
+#: Measured over the minimal plans of the 34 problems: converged solves take 4 iterations
+#: (median), 23 (99th percentile), 52 at most; a goal still missed after 60 is not reached.
+_MAX_ITERATIONS = 60
+_STALL_WINDOW = 10
 _DAMPING = 0.02
 
 
@@ -62,11 +65,16 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     # Weight orientation less (0.1 m per rad) so that position converges first.
     w = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
     damping = _DAMPING**2 * np.eye(6)
+    history: list[float] = []
     for _ in range(_MAX_ITERATIONS):
         p, rot, ja, jl = rob.kinematics(q, arm)
         e = np.concatenate([rotation_error(rotation, rot), position - p])
         er, ep = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
         if ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE:
+            break
+        # Stalled: ten iterations gained less than a tenth (a goal out of reach of this branch).
+        history.append(ep + 0.1 * er)
+        if len(history) > _STALL_WINDOW and history[-1] > 0.9 * history[-1 - _STALL_WINDOW]:
             break
         jw, ew = np.vstack([ja, jl]) * w[:, None], e * w
         dq = jw.T @ np.linalg.solve(jw @ jw.T + damping, ew)
@@ -216,6 +224,7 @@ def solve_ik(
     rotation: np.ndarray,
     seed: np.ndarray | None = None,
     keep_fingers: bool = False,
+    follow: bool = True,
 ) -> IKResult:
     """Joint angles of ``arm`` that put its grasp centre at ``position`` with ``rotation``.
 
@@ -223,10 +232,11 @@ def solve_ik(
     from there, then directly -- then fixed fallback seeds; the first converged solution wins,
     else the closest failure is returned with ``ok=False``. An empty hand may reach the goal
     with its fingers swapped (the same grasp); ``keep_fingers`` (a hand holding blocks, with a
-    ``seed``) keeps each finger on its side of the block.
+    ``seed``) keeps each finger on its side of the block. ``follow=False`` skips the path
+    following, for a seed that is only a guess of the posture (not where the arm is).
     """
     goal = tuple(np.round(np.concatenate([position, rotation.ravel()]), 9).tolist())
     seeds = _seeds(arm)
     if seed is not None:
         seeds = (tuple(np.round(np.asarray(seed, dtype=float), 9).tolist()), *seeds)
-    return _cached(arm, goal, seeds, seed is not None, keep_fingers and seed is not None)
+    return _cached(arm, goal, seeds, follow and seed is not None, keep_fingers and seed is not None)

@@ -653,7 +653,9 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         mid = (knots.get(k, start) + knots.get(T - k, goal)) / 2
         best = None
         for seed in (mid, knots.get(k, start), knots.get(T - k, goal)):
-            res = solve_ik(am.arm, *hand_goal(via), seed=seed, keep_fingers=bool(am.held))
+            res = solve_ik(
+                am.arm, *hand_goal(via), seed=seed, keep_fingers=bool(am.held), follow=False
+            )
             dev = float(np.max(np.abs(np.array(res.q) - mid)))
             if res.ok and dev < max_deviation and (best is None or dev < best[0]):
                 best = (dev, np.array(res.q))
