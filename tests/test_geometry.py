@@ -289,7 +289,8 @@ def test_an_idle_hand_at_a_block_it_released_gives_way_to_the_other_hand():
         problem,
         [
             [g("B", "handL"), g("R", "handR")],
-            [place("B", "table", "handL"), fix("R", "table", "handR")],
+            [fix("R", "table", "handR")],
+            [place("B", "table", "handL")],
             [g("B", "handL")],
             [fix("B", "R", "handL")],
         ],
@@ -299,5 +300,31 @@ def test_an_idle_hand_at_a_block_it_released_gives_way_to_the_other_hand():
     steps = len(motion.trajectory) - 1
     per = steps // plan.makespan
     right = motion.hands["handR"]
-    # handR has no move at t=3, yet its hand leaves the block it fixed at t=2
+    # handR has no move at t=3, yet its hand leaves the block it fixed at t=2 (B is parked
+    # beside it)
     assert np.linalg.norm(right[3 * per, :2] - right[2 * per, :2]) > 0.03
+
+
+def test_a_stack_parked_beside_a_concurrent_fix_keeps_clear_of_that_hand():
+    from cogmodel.geometry.keyframes import hand_blocker
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(26)  # B lies across R and Y, both upright
+    grasp_yb = Move("grasp", "Y", "handR", carried=("B",))
+    park_yb = Move("place", "Y", "handR", "table", carried=("B",))
+    plan = plan_of(
+        problem,
+        [
+            [g("R", "handL")],
+            [grasp_yb],
+            # handR parks Y with B on it while handL lays R down; B must miss handL's wrist
+            [park_yb, fix("R", "table", "handL")],
+            [g("B", "handL"), g("Y", "handR")],
+        ],
+    )
+    motion = execute(plan, problem)
+    assert motion.feasible, motion.reason
+    per = (len(motion.trajectory) - 1) // plan.makespan
+    left = Pose(*motion.hands["handL"][3 * per])
+    parked = motion.configurations[2]
+    assert hand_blocker(left, [parked.block("Y"), parked.block("B")], 0.0) is None

@@ -260,12 +260,15 @@ def release_keyframe(
     clearance: float,
     gap: float,
     in_flight: frozenset[str] = frozenset(),
+    done: tuple[Keyframe, ...] = (),
 ) -> Keyframe:
     """The keyframe of Place/Fix: where the held blocks go and the hand pose that puts them there.
 
     ``scene`` holds the held blocks at the hand's current pose; ``gap`` is the free space kept
     around a block placed on the table; ``in_flight``: blocks the other hand is moving at the
-    same time (their current poses are about to change, so they block nothing).
+    same time (their current poses are about to change, so they block nothing). ``done``: the
+    keyframes the other hand reaches at the same time (chosen first): a parking place keeps the
+    blocks clear of its palm and wrist there.
     """
     obj = scene.block(move.obj)
     held = set(grasp.names) | in_flight
@@ -316,6 +319,18 @@ def release_keyframe(
                 ),
                 None,
             )
+            hit = next(
+                (
+                    n
+                    for kf in done
+                    for n, p in placed.items()
+                    if hand_blocker(kf.hand, [scene.block(n).moved(p)], clearance)
+                ),
+                None,
+            )
+            if blocker is None and hit is not None:
+                reason = f"cannot {what}: {hit} would hit the other hand"
+                continue
         else:
             blocker = _overlap(placed, scene, held, -tol.penetration - 1e-3)
         if blocker is not None:

@@ -38,7 +38,7 @@ from cogmodel.geometry.trajectory import (
     TrajectorySettings,
     solve_segment,
 )
-from cogmodel.scene import Block, Pose, Problem, Scene, relations
+from cogmodel.scene import TABLE, Block, Pose, Problem, Scene, relations
 from cogmodel.scene.planar import contact
 from cogmodel.symbolic.plan import Move, Plan
 
@@ -231,8 +231,12 @@ def advance(
     scene = state.scene
     keyframes: dict[str, Keyframe] = {}
     palms: dict[str, np.ndarray] = {a: probes(state.hand(a))[0][0] for a in ARMS}
+    # A parking place is chosen after a concurrent Fix (whose pose is given), so that it can
+    # leave room for that hand.
+    fixing = any(m.kind == "fix" for m in moves)
+    parking = {m.hand for m in moves if fixing and m.kind == "place" and m.support == TABLE}
     try:
-        for m in sorted(moves, key=lambda m: m.hand):
+        for m in sorted(moves, key=lambda m: (m.hand in parking, m.hand)):
             seed = q[rob.arm_dofs(m.hand)]
             clearance = settings.trajectory.clearance
             if m.kind == "grasp":
@@ -257,8 +261,9 @@ def advance(
                     for n in state.grasp(other.hand).names
                 )
                 args = (m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap)
+                done = tuple(keyframes.values())
                 try:
-                    kf = release_keyframe(*args, in_flight)
+                    kf = release_keyframe(*args, in_flight, done)
                 except KeyframeError:
                     # An idle hand's load in the way is lifted clear of the release (below).
                     idle_load = frozenset(
@@ -269,7 +274,7 @@ def advance(
                     )
                     if not idle_load:
                         raise
-                    kf = release_keyframe(*args, in_flight | idle_load)
+                    kf = release_keyframe(*args, in_flight | idle_load, done)
                 scene = scene.with_poses(dict(kf.placed))
             keyframes[m.hand] = kf
             palms[m.hand] = probes(kf.hand)[0][0]
