@@ -29,7 +29,7 @@ import numpy as np
 from cogmodel.geometry import ARMS, execute, robot
 from cogmodel.geometry import ik as ik_module
 from cogmodel.geometry import trajectory as trajectory_module
-from cogmodel.geometry.robot import arm_chain
+from cogmodel.geometry.robot import ARM_JOINTS, arm_chain
 from cogmodel.scene import load_problems
 from cogmodel.symbolic.search import solve
 
@@ -68,20 +68,12 @@ def rai_config(problem):
     )
     torso = C.addFrame("torso").setPosition([0, spec.torso_y, 0])
     axes = {(0, 0, 1): ry.JT.hingeZ, (1, 0, 0): ry.JT.hingeX, (0, 1, 0): ry.JT.hingeY}
-    names = (
-        "shoulder_yaw",
-        "shoulder_pitch",
-        "elbow_flex",
-        "elbow_roll",
-        "wrist_pitch",
-        "wrist_roll",
-    )
     for arm in ARMS:
         offsets, joint_axes = arm_chain(spec, arm)
         parent = torso.name
         dofs = rob.arm_dofs(arm)
         q0 = rob.home()
-        for name, off, ax, d in zip(names, offsets, joint_axes, dofs, strict=True):
+        for name, off, ax, d in zip(ARM_JOINTS, offsets, joint_axes, dofs, strict=True):
             pre = C.addFrame(f"{arm}_{name}_pre", parent).setRelativePosition(list(off))
             j = C.addFrame(f"{arm}_{name}", pre.name).setJoint(
                 axes[ax], limits=[rob.lower[d], rob.upper[d]]
