@@ -191,7 +191,7 @@ def _give_way(
     else:
         return None
     dofs = robot().arm_dofs(arm)
-    res = solve_ik(arm, *hand_goal(goal), seed=np.array(state.q)[dofs])
+    res = solve_ik(arm, *hand_goal(goal), seed=np.array(state.q)[dofs], keep_fingers=bool(held))
     if not res.ok:
         return None
     start = tuple(float(v) for v in np.array(state.q)[dofs])
