@@ -238,21 +238,12 @@ class Robot:
             [shoulder.translation(), elbow.translation(), wrist.translation(), palm, grasp]
         )
 
-    def jacobian(self, q: np.ndarray, arm: str) -> tuple[np.ndarray, np.ndarray]:
-        """Angular (3 x 6) and linear (3 x 6) world Jacobians of the grasp centre w.r.t. the arm.
-
-        DART gives the hand body's world Jacobian at an offset; the six columns are the arm's own
-        joints (the torso is welded, so nothing else moves the hand).
-        """
-        self.set(q)
-        j = self.skeleton.getWorldJacobian(self.ee[arm], self.ee_offset)[:, self._dofs[arm]]
-        return j[:3], j[3:]
-
     def kinematics(
         self, q: np.ndarray, arm: str
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`hand_pose` and :meth:`jacobian` in one query: (position, rotation, angular
-        Jacobian, linear Jacobian) of the grasp centre (the trajectory solver's hot loop)."""
+        """:meth:`hand_pose` and the grasp centre's world Jacobians in one query: (position,
+        rotation, angular (3 x 6), linear (3 x 6)). DART gives the hand body's world Jacobian at
+        an offset; the six columns are the arm's own joints (the torso is welded)."""
         self.set(q)
         t = self.ee[arm].getWorldTransform()
         rot = t.rotation()
