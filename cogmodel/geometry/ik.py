@@ -10,6 +10,7 @@ it once.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from functools import lru_cache
 
@@ -69,7 +70,7 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     for _ in range(_MAX_ITERATIONS):
         p, rot, ja, jl = rob.kinematics(q, arm)
         e = np.concatenate([rotation_error(rotation, rot), position - p])
-        er, ep = float(np.linalg.norm(e[:3])), float(np.linalg.norm(e[3:]))
+        er, ep = math.sqrt(e[:3] @ e[:3]), math.sqrt(e[3:] @ e[3:])
         if ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE:
             break
         # Stalled: ten iterations gained less than a tenth (a goal out of reach of this branch).
@@ -183,25 +184,32 @@ def _nearest_equivalent(
     """
     rob = robot()
     dofs = rob.arm_dofs(arm)
-    lo, hi = rob.lower[dofs], rob.upper[dofs]
     q = np.array(res.q)
-
-    def distance(c: np.ndarray) -> float:
-        return float(np.max(np.abs(c - seed)))
-
-    best, best_d = q, distance(q)
-    for flip in (0, 1):
-        for k1 in (-1, 0, 1):
-            for k2 in (-2, 0, 2) if keep_fingers else (-2, -1, 0, 1, 2):
-                c = q.copy()
-                c[3] += (flip + 2 * k1) * np.pi
-                c[4] = -c[4] if flip else c[4]
-                c[5] += (flip + k2) * np.pi
-                if np.all(c >= lo) and np.all(c <= hi):
-                    d = distance(c)
-                    if d < best_d:
-                        best, best_d = c, d
+    c = np.tile(q, (len(_EQUIVALENT_SHIFTS[keep_fingers]), 1))
+    shifts = _EQUIVALENT_SHIFTS[keep_fingers]
+    c[:, 3] += shifts[:, 0] * np.pi
+    c[:, 4] *= shifts[:, 1]
+    c[:, 5] += shifts[:, 2] * np.pi
+    within = np.all((c >= rob.lower[dofs]) & (c <= rob.upper[dofs]), axis=1)
+    d = np.where(within, np.max(np.abs(c - seed), axis=1), np.inf)
+    i = int(np.argmin(d))  # the first of equals: q itself unless another is strictly nearer
+    best = c[i] if d[i] < float(np.max(np.abs(q - seed))) else q
     return IKResult(tuple(float(v) for v in best), res.ok, res.position_error, res.rotation_error)
+
+
+def _shifts(keep_fingers: bool) -> np.ndarray:
+    """(elbow roll in pi, wrist pitch sign, wrist roll in pi) of the equivalent joint vectors."""
+    return np.array(
+        [
+            (flip + 2 * k1, -1.0 if flip else 1.0, flip + k2)
+            for flip in (0, 1)
+            for k1 in (-1, 0, 1)
+            for k2 in ((-2, 0, 2) if keep_fingers else (-2, -1, 0, 1, 2))
+        ]
+    )
+
+
+_EQUIVALENT_SHIFTS = {keep: _shifts(keep) for keep in (False, True)}
 
 
 def _seeds(arm: str) -> tuple[tuple[float, ...], ...]:

@@ -29,11 +29,19 @@ def _edge_normals(poly: np.ndarray) -> np.ndarray:
     return normals / np.linalg.norm(normals, axis=1, keepdims=True)
 
 
-def _point_segment(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
-    """Distance from point p to segment ab."""
-    ab = b - a
-    t = float(np.clip(np.dot(p - a, ab) / np.dot(ab, ab), 0.0, 1.0))
-    return float(np.linalg.norm(p - (a + t * ab)))
+def _points_to_edges(points: np.ndarray, poly: np.ndarray) -> float:
+    """Least distance from any of ``points`` (k, 2) to any edge of the polygon ``poly`` (n, 2)."""
+    a = poly[None, :, :]
+    ab = np.roll(poly, -1, axis=0)[None] - a
+    ap = points[:, None, :] - a
+    t = np.clip(
+        (ap[..., 0] * ab[..., 0] + ap[..., 1] * ab[..., 1])
+        / (ab[..., 0] * ab[..., 0] + ab[..., 1] * ab[..., 1]),
+        0.0,
+        1.0,
+    )
+    d = ap - t[..., None] * ab
+    return float(np.sqrt(d[..., 0] * d[..., 0] + d[..., 1] * d[..., 1]).min())
 
 
 def _penetration(a: np.ndarray, b: np.ndarray) -> tuple[float, np.ndarray]:
@@ -60,10 +68,4 @@ def contact(a: np.ndarray, b: np.ndarray) -> Contact:
     normal = (float(axis[0]), float(axis[1]))
     if depth > 0:
         return Contact(-depth, normal)
-    gap = min(
-        _point_segment(p, poly[i], poly[(i + 1) % len(poly)])
-        for pts, poly in ((a, b), (b, a))
-        for p in pts
-        for i in range(len(poly))
-    )
-    return Contact(float(gap), normal)
+    return Contact(min(_points_to_edges(a, b), _points_to_edges(b, a)), normal)
