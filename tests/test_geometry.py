@@ -328,3 +328,66 @@ def test_a_stack_parked_beside_a_concurrent_fix_keeps_clear_of_that_hand():
     left = Pose(*motion.hands["handL"][3 * per])
     parked = motion.configurations[2]
     assert hand_blocker(left, [parked.block("Y"), parked.block("B")], 0.0) is None
+
+
+def test_a_segment_off_only_by_its_linearised_waypoints_converges_with_one_program():
+    """The second-order correction puts the waypoints back on target without another QP."""
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(16)  # both hands grasp: B on top, R under Y
+    grasp_ry = Move("grasp", "R", "handR", carried=("Y",))
+    plan = plan_of(problem, [[g("B", "handL"), grasp_ry]])
+    out = advance(initial_state(problem), plan.at(1), problem)
+    assert out.feasible, out.reason
+    assert out.segment.iterations == 1
+
+
+def _guess_ranges(monkeypatch, problem, plan, names, axis):
+    """(low, high) along x (axis 0) or z (axis 1) of the named held blocks at the via step of
+    the initial guess of the plan's second timestamp (its segment recorded as it is solved)."""
+    from cogmodel.geometry import motion, trajectory
+
+    specs = []
+
+    def recording(spec):
+        specs.append(spec)
+        return trajectory.solve_segment(spec)
+
+    state = advance(initial_state(problem), plan.at(1), problem).state
+    monkeypatch.setattr(motion, "solve_segment", recording)
+    advance(state, plan.at(2), problem)
+    monkeypatch.undo()
+    spec = specs[0]
+    obstacles = [trajectory.Obstacle(b.name, b.corners()) for b in spec.obstacles]
+    guess = trajectory._initial(spec, obstacles, trajectory._VIA_DEVIATIONS[0])
+    via = spec.settings.steps // 2
+    out = []
+    for am in spec.arms:
+        path = trajectory._ArmPath(am, guess)
+        for (block, _), corners in zip(am.held, path.corners, strict=True):
+            if block.name in names:
+                out.append((corners[via, :, axis].min(), corners[via, :, axis].max()))
+    return out
+
+
+def test_two_hands_swapping_two_blocks_of_a_tower_pass_them_side_by_side(monkeypatch):
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(17)  # R, Y, B stacked; B and Y swap places at once
+    first = [g("B", "handL"), g("Y", "handR")]
+    second = [fix("B", "R", "handL"), fix("Y", "B", "handR")]
+    plan = plan_of(problem, [first, second])
+    (b_lo, b_hi), (y_lo, y_hi) = _guess_ranges(monkeypatch, problem, plan, ("B", "Y"), axis=0)
+    assert b_hi <= y_lo or y_hi <= b_lo  # the guess passes them side by side
+    assert execute(plan, problem).feasible
+
+
+def test_two_hands_swapping_two_blocks_on_the_table_lift_one_over_the_other(monkeypatch):
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(6)  # R and Y side by side on the table swap places
+    first = [g("R", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("R", "table", "handL"), fix("Y", "table", "handR")]])
+    (r_lo, r_hi), (y_lo, y_hi) = _guess_ranges(monkeypatch, problem, plan, ("R", "Y"), axis=1)
+    assert r_hi <= y_lo or y_hi <= r_lo  # the guess lifts one over the other
+    assert execute(plan, problem).feasible

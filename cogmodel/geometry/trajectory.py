@@ -19,11 +19,15 @@ iteration solves a quadratic program around the previous trajectory:
   blocks held by two simultaneously moving hands kept apart by the same kind of half-space
   (each separating axis linearised in both arms' joints).
 
+Each QP solution gets a second-order correction (``_restore``): Gauss-Newton steps put the
+waypoints and the end back on their targets, spread over the path with least squared
+acceleration, so that the linearisation error of the end conditions does not cost another QP.
 It stops when the true (not linearised) end-effector and waypoint errors are below
 ``tolerance`` (1 mm) and no constraint is violated by more than it; else, after
 ``max_iterations``, that initial guess has failed. The guess is piecewise linear in the joints
-through the waypoints and a via point above the obstacles; when it fails, a guess whose via point
-may lie on an IK branch a little farther away is tried (see ``_VIA_DEVIATIONS``), and only when
+through the waypoints and a via point above the obstacles (two held blocks that swap places
+pass each other there, see ``_pass_each_other``); when it fails, a guess whose via point may
+lie on an IK branch a little farther away is tried (see ``_VIA_DEVIATIONS``), and only when
 every guess fails is the segment infeasible, with the first guess's reason. Programs are built
 once per structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and
 re-solved; whole segments are cached by their (hashable) inputs, with their effort and work.
@@ -56,8 +60,16 @@ _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constra
 _NEAREST = 2  # obstacles constrained per probe and step
 _PLANAR_WEIGHT = 1.0
 #: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
-#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
-_CLARABEL_SETTINGS = {"tol_gap_abs": 1e-6, "tol_gap_rel": 1e-6, "tol_feas": 1e-6}
+#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations. The
+#: dense Parameters (Jacobian rows) leave explicit zeros in the constraint matrix (other arm's
+#: columns, void collision rows: most of its entries); Clarabel drops them before factorising,
+#: which halves its time. (A solver built anew each solve, so no data update is needed.)
+_CLARABEL_SETTINGS = {
+    "tol_gap_abs": 1e-6,
+    "tol_gap_rel": 1e-6,
+    "tol_feas": 1e-6,
+    "input_sparse_dropzeros": True,
+}
 
 
 @dataclass(frozen=True)
@@ -141,6 +153,11 @@ def _smoothness(T: int, n: int) -> sparse.csr_matrix:
     return sparse.kron(D.T @ D, sparse.identity(n)).tocsr()
 
 
+def _repeat_rows(n: int, times: int) -> sparse.csr_matrix:
+    """(n * times, n): each of n rows repeated ``times`` times in a row."""
+    return sparse.kron(sparse.identity(n), np.ones((times, 1))).tocsr()
+
+
 class _Program:
     """The parametrised QP for a structure; re-solved with new Parameter values each iteration.
 
@@ -192,11 +209,15 @@ class _Program:
                 cons.append(self.dep_A[a] @ Q[k, sl] == self.dep_c[a])
             if arrive[a]:
                 cons.append(self.arr_A[a] @ Q[T - k, sl] == self.arr_c[a])
-        for t in range(T - 1):
-            rs = slice(t * rows, (t + 1) * rows)
-            cons.append(self.G[rs] @ Q[t + 1] >= self.h[rs])
-            ms = slice(t * m, (t + 1) * m)
-            cons.append(residual[ms] == self.P[ms] @ Q[t + 1] - self.p[ms])
+        # Row r of G and P acts on the joints of its own step: one elementwise product with the
+        # steps repeated, not a constraint per step (fewer constraints, less cvxpy overhead).
+        inner = Q[1:T]
+        cons.append(
+            cp.sum(cp.multiply(self.G, _repeat_rows(T - 1, rows) @ inner), axis=1) >= self.h
+        )
+        cons.append(
+            residual == cp.sum(cp.multiply(self.P, _repeat_rows(T - 1, m) @ inner), axis=1) - self.p
+        )
         self.problem = cp.Problem(cp.Minimize(objective), cons)
 
     def solve(self) -> str:
@@ -511,8 +532,10 @@ def _assemble(spec, it: _Iterate, skips, pairs, rows):
                 na = np.einsum("tj,tjc->tc", nrm, ja[:, c])
                 G[:, r, s0] = np.where(active[:, None], na, 0.0)
                 G[:, r, s1] = np.where(active[:, None], -nb, 0.0)
+                # Twice the margin of a single block's row: a pair row linearises both arms, so
+                # its linearisation error is about the sum of two.
                 value = (
-                    st.tolerance
+                    2 * st.tolerance
                     - np.einsum("tj,tj->t", nrm, ca[:, c] - cb_star)
                     + np.einsum("tc,tc->t", na, q0)
                     - np.einsum("tc,tc->t", nb, q1)
@@ -584,15 +607,18 @@ def _violations(spec, it: _Iterate, obstacles, skips, pairs) -> tuple[float, str
     return max(found, key=lambda f: f[0])
 
 
-def _end_errors(spec, it: _Iterate) -> tuple[float, list]:
+def _end_errors(spec, paths) -> tuple[float, list]:
     """True goal and waypoint errors of the moving arms, and their linearisations' targets:
-    per arm (goal error (6,), depart error (3,) or None, arrive error (3,) or None)."""
+    per arm (goal error (6,), depart error (3,) or None, arrive error (3,) or None).
+
+    ``paths``: per moving arm, its grasp centres ``p`` and rotations ``rot`` by step (an
+    :class:`_ArmPath`, or :class:`_EndPoses` where only the start, waypoints and end count)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     rob = robot()
     worst = 0.0
     terms = []
-    for am, path in zip(spec.arms, it.arms, strict=True):
+    for am, path in zip(spec.arms, paths, strict=True):
         p_goal = hand_goal(am.goal_hand)[0]
         # The keyframe's own rotation: IK may have turned the symmetric hand half a revolution.
         q_goal = np.array(spec.q_start)
@@ -624,8 +650,8 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
     rob = robot()
     Q = np.tile(np.array(spec.q_start), (T + 1, 1))
     tops = [float(ob.corners[:, 1].max()) for ob in obstacles if ob.corners is not None]
+    plans = []  # per arm: (knots, via pose)
     for am in spec.arms:
-        dofs = rob.arm_dofs(am.arm)
         start = np.array(am.start)
         goal = np.array(am.goal)
         start_hand = planar_hand(*rob.hand_pose(Q[0], am.arm))
@@ -647,7 +673,12 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
             default=0.0,
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
-        via = Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)
+        plans.append((knots, Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)))
+    if len(plans) == 2:
+        plans = _pass_each_other(spec, plans)
+    for am, (knots, via) in zip(spec.arms, plans, strict=True):
+        dofs = rob.arm_dofs(am.arm)
+        start, goal = knots[0], knots[T]
         # Seeded halfway between the waypoints' joints (and at them); a solution on another IK
         # branch would make the guess swing its wrist, so the one nearest halfway is kept.
         mid = (knots.get(k, start) + knots.get(T - k, goal)) / 2
@@ -668,6 +699,54 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         for j in fd:
             Q[:, j] = np.linspace(am.fingers[0], am.fingers[1], T + 1)
     return Q
+
+
+#: Gap (m) between two held blocks passing each other at the via points of the guess.
+_PASSING_GAP = 0.01
+
+
+def _pass_each_other(spec: SegmentSpec, plans: list) -> list:
+    """Via points of two loaded hands whose blocks swap places: blocks that swap their vertical
+    order (swapping two blocks of a tower at once) pass side by side, so the via points move
+    apart sideways, each to its own shoulder's side (arms do not cross); blocks that swap their
+    left-right order pass one above the other, so the via point already higher (the first
+    arm's on a tie) rises. Either until the blocks' ranges are ``_PASSING_GAP`` apart; other
+    pairs keep their via points."""
+    rob = robot()
+    q = np.array(spec.q_start)
+    (am0, am1), (via0, via1) = spec.arms, (plans[0][1], plans[1][1])
+    if not (am0.held and am1.held):
+        return plans
+
+    def corners(am: ArmMotion, hand: Pose) -> np.ndarray:
+        return np.concatenate(_held_corners(am, hand))
+
+    starts = [planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms]
+    ends = [am.goal_hand for am in spec.arms]
+    vias = [corners(am0, via0), corners(am1, via1)]
+
+    def overlap(axis: int) -> float:
+        (a, b) = vias
+        return min(a[:, axis].max(), b[:, axis].max()) - max(a[:, axis].min(), b[:, axis].min())
+
+    def swaps(axis: int) -> bool:
+        before = corners(am0, starts[0])[:, axis].mean() - corners(am1, starts[1])[:, axis].mean()
+        after = corners(am0, ends[0])[:, axis].mean() - corners(am1, ends[1])[:, axis].mean()
+        return before * after < 0
+
+    if swaps(1) and overlap(0) + _PASSING_GAP > 0:
+        home = rob.home()
+        side = rob.arm_points(home, am0.arm)[0, 0] > rob.arm_points(home, am1.arm)[0, 0]
+        shift = (1.0 if side else -1.0) * (overlap(0) + _PASSING_GAP) / 2
+        via0 = Pose(via0.x + shift, via0.z, via0.angle)
+        via1 = Pose(via1.x - shift, via1.z, via1.angle)
+    elif swaps(0) and overlap(1) + _PASSING_GAP > 0:
+        rise = overlap(1) + _PASSING_GAP
+        if via0.z >= via1.z:
+            via0 = Pose(via0.x, via0.z + rise, via0.angle)
+        else:
+            via1 = Pose(via1.x, via1.z + rise, via1.angle)
+    return [(plans[0][0], via0), (plans[1][0], via1)]
 
 
 @lru_cache(maxsize=8192)
@@ -718,7 +797,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs):
     reason = "not converged"
     it = _Iterate(spec, Qfull, obstacles)
     for iteration in range(1, st.max_iterations + 1):
-        _, terms = _end_errors(spec, it)
+        _, terms = _end_errors(spec, it.arms)
         for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
             A = np.vstack([path.ja[T], path.jl[T]])
             prog.end_A[a].value = A
@@ -749,8 +828,9 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs):
             break
         Qfull = Qfull.copy()
         Qfull[:, dofs] = prog.Q.value
+        Qfull = _restore(spec, Qfull, prog.limits, dofs)
         it = _Iterate(spec, Qfull, obstacles)
-        err, _ = _end_errors(spec, it)
+        err, _ = _end_errors(spec, it.arms)
         viol, what = _violations(spec, it, obstacles, skips, pairs)
         if err < st.tolerance and viol < st.tolerance:
             return True, "", Qfull, iteration
@@ -758,6 +838,86 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs):
             f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
         )
     return False, reason, Qfull, iteration
+
+
+class _EndPoses:
+    """Grasp centres, rotations and Jacobians of one arm at the steps its end conditions name
+    (start, waypoints, end); the other steps stay zero. A few DART queries, not T + 1."""
+
+    def __init__(self, am: ArmMotion, Q: np.ndarray, steps: tuple[int, ...]) -> None:
+        rob = robot()
+        self.p = np.zeros((len(Q), 3))
+        self.rot = np.zeros((len(Q), 3, 3))
+        self.ja = np.zeros((len(Q), 3, 6))
+        self.jl = np.zeros((len(Q), 3, 6))
+        for t in steps:
+            self.p[t], self.rot[t], self.ja[t], self.jl[t] = rob.kinematics(Q[t], am.arm)
+
+
+def _pinned_steps(am: ArmMotion, st: TrajectorySettings) -> tuple[int, ...]:
+    """Steps whose hand position the end conditions fix: the waypoints and the end."""
+    T, k = st.steps, st.waypoint_steps
+    return tuple(
+        t for t, on in ((k, am.depart is not None), (T - k, am.arrive is not None), (T, True)) if on
+    )
+
+
+@cache
+def _spread(T: int, pinned: tuple[int, ...]) -> np.ndarray:
+    """(T+1, len(pinned)): the joint path change of least squared acceleration that is zero at
+    the start and one at a single pinned step (zero at the others), per pinned step."""
+    S = _smoothness(T, 1).toarray()
+    fixed = [0, *pinned]
+    free = [t for t in range(T + 1) if t not in fixed]
+    W = np.zeros((T + 1, len(pinned)))
+    W[list(pinned), range(len(pinned))] = 1.0
+    W[free] = -np.linalg.solve(S[np.ix_(free, free)], S[np.ix_(free, list(pinned))])
+    return W
+
+
+#: Gauss-Newton rounds of the correction below; one or two reach the IK tolerance.
+_RESTORE_ROUNDS = 3
+
+
+def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.ndarray:
+    """A second-order correction of a QP solution: the linearised end conditions leave errors of
+    the order of the step squared (a millimetre or two at the waypoints), which would cost
+    another QP. Each round moves every arm's pinned steps by the Gauss-Newton step onto their
+    targets and spreads that change over the path with least squared acceleration (zero at the
+    start). Kept only if it lowers the error and respects the joint and velocity limits."""
+    st = spec.settings
+    T = st.steps
+    pinned = [_pinned_steps(am, st) for am in spec.arms]
+    ends = [_EndPoses(am, Q, (0, *ps)) for am, ps in zip(spec.arms, pinned, strict=True)]
+    err, terms = _end_errors(spec, ends)
+    out = Q
+    for _ in range(_RESTORE_ROUNDS):
+        if err < st.tolerance / 10:
+            break
+        trial = out.copy()
+        for am, ps, path, (e_end, dep, arr) in zip(spec.arms, pinned, ends, terms, strict=True):
+            rows = []
+            for t in ps:
+                if t == T:
+                    rows.append(np.linalg.lstsq(np.vstack([path.ja[T], path.jl[T]]), e_end)[0])
+                else:
+                    rows.append(np.linalg.pinv(path.jl[t]) @ (dep if t < T - t else arr))
+            trial[:, robot().arm_dofs(am.arm)] += _spread(T, ps) @ np.array(rows)
+        trial_ends = [
+            _EndPoses(am, trial, (0, *ps)) for am, ps in zip(spec.arms, pinned, strict=True)
+        ]
+        trial_err, trial_terms = _end_errors(spec, trial_ends)
+        if trial_err >= err:
+            break
+        out, ends, err, terms = trial, trial_ends, trial_err, trial_terms
+    if out is Q:
+        return Q
+    qa = out[:, dofs]
+    vmax = np.tile(robot().velocity[robot().arm_dofs("handL")], len(spec.arms)) * st.dt
+    within = np.all(qa >= limits[0] - 1e-9) and np.all(qa <= limits[1] + 1e-9)
+    if not within or np.any(np.abs(np.diff(qa, axis=0)) > vmax * (1 + 1e-9)):
+        return Q
+    return out
 
 
 def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
