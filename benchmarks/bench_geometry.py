@@ -11,7 +11,7 @@ For the minimal one-hand and two-hand plans of the first problems of ``problems/
   (squared accelerations), joint limits and collisions (blocks, table and palm spheres); timed
   from building the KOMO problem to the NLP solver's return.
 
-Each plan is solved ``REPEATS`` times by each solver and the fastest run counts.
+Each plan is solved ``REPEATS`` times by each solver, taking turns, and the fastest run counts.
 
 Run: ``python benchmarks/bench_geometry.py [N_PROBLEMS]`` (needs the ``bench`` extra: robotic,
 and Debian's liblapack3). Prints one row per plan and the median ratio.
@@ -35,21 +35,17 @@ from cogmodel.symbolic.search import solve
 
 #: Each plan is solved this many times by each solver and the fastest run is reported (the
 #: machine may be shared; the minimum is the least disturbed measurement of either).
-REPEATS = 3
+REPEATS = 5
 
 
 def ours(plan, problem) -> tuple[float, float, int, int, object]:
     """Cold wall time (s), segment time (s), number of keyframes and of segments, the motion."""
-    best = None
-    for _ in range(REPEATS):
-        trajectory_module.solve_segment.cache_clear()
-        ik_module._cached.cache_clear()
-        t0 = time.perf_counter()
-        m = execute(plan, problem)
-        wall = time.perf_counter() - t0
-        if best is None or wall < best[0]:
-            best = (wall, m.solve_seconds, len(plan.steps), len(m.configurations) or 1, m)
-    return best
+    trajectory_module.solve_segment.cache_clear()
+    ik_module._cached.cache_clear()
+    t0 = time.perf_counter()
+    m = execute(plan, problem)
+    wall = time.perf_counter() - t0
+    return wall, m.solve_seconds, len(plan.steps), len(m.configurations) or 1, m
 
 
 def _quat_y(beta: float) -> list[float]:
@@ -158,14 +154,19 @@ def main(n_problems: int = 6) -> None:
             if not pool:
                 continue
             plan = min(pool, key=lambda p: (p.makespan, len(p.steps)))
-            wall, seg, n_kf, n_seg, m = ours(plan, problem)
+            # The two solvers take turns, so that both see the same state of the machine.
+            runs, komo_runs = [], []
+            for _ in range(REPEATS):
+                runs.append(ours(plan, problem))
+                try:
+                    komo_runs.append(komo(plan, problem, runs[-1][-1]))
+                except Exception as exc:  # KOMO's failure is data for this row
+                    print(f"  KOMO failed on problem {problem.id}: {exc}")
+                    komo_runs.append((float("nan"), False, float("nan")))
+            wall, seg, n_kf, n_seg, m = min(runs, key=lambda r: r[0])
+            kt, kok, _ = min(komo_runs, key=lambda r: (r[0] != r[0], r[0]))  # NaN last
             keyframe_ms.append((wall - seg) / n_kf * 1000)
             segment_ms.append(seg / n_seg * 1000)
-            try:
-                kt, kok, _ = min(komo(plan, problem, m) for _ in range(REPEATS))
-            except Exception as exc:  # KOMO's failure is data for this row
-                print(f"  KOMO failed on problem {problem.id}: {exc}")
-                kt, kok = float("nan"), False
             ratio = wall / kt if kt == kt else float("nan")
             rows.append((problem.id, one, plan.makespan, m.feasible, wall, kt, kok, ratio))
             print(
