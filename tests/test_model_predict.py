@@ -131,14 +131,17 @@ def test_cli_writes_reports(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
     assert "no problem(s) [999]" in capsys.readouterr().err
 
 
-def test_bad_requests(problems: list, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_bad_requests(problems: list, monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     with pytest.raises(CogmodelError):
         run_model(problems, [SYMBOLIC_EFFICIENT, SYMBOLIC_EFFICIENT])
     with pytest.raises(CogmodelError):
         run_model([], [SYMBOLIC_EFFICIENT])
     monkeypatch.setattr("cogmodel.model.predict.DASK_CONNECT_TIMEOUT", "1s")
+    # An empty cache, so that there is work to send (cached results need no scheduler).
     with pytest.raises(CogmodelError, match="Dask scheduler"):
-        run_model(problems[:1], [SYMBOLIC_EFFICIENT], scheduler="tcp://127.0.0.1:1")
+        run_model(
+            problems[:1], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path, scheduler="tcp://127.0.0.1:1"
+        )
 
 
 def test_dask_local_cluster_gives_the_same(problems: list, tmp_path: Path) -> None:
