@@ -17,7 +17,9 @@ iteration solves a quadratic program around the previous trajectory:
   (or end) are exempt for the first (last) ``k`` steps, when it lifts off (sets down);
 * the two palms at least ``separation`` apart, linearised along the line between them, and the
   blocks held by two simultaneously moving hands kept apart by the same kind of half-space
-  (each separating axis linearised in both arms' joints).
+  (each separating axis linearised in both arms' joints). A palm or wrist is not kept out of
+  the block the other moving hand holds (rows for it, as soft penalties, made the swaps of two
+  blocks take up to three times the QPs; see the README).
 
 Each QP solution gets a second-order correction (``_restore``): Gauss-Newton steps put the
 waypoints and the end back on their targets, spread over the path with least squared
