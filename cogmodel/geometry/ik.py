@@ -185,8 +185,8 @@ def _nearest_equivalent(
     rob = robot()
     dofs = rob.arm_dofs(arm)
     q = np.array(res.q)
-    c = np.tile(q, (len(_EQUIVALENT_SHIFTS[keep_fingers]), 1))
     shifts = _EQUIVALENT_SHIFTS[keep_fingers]
+    c = np.tile(q, (len(shifts), 1))
     c[:, 3] += shifts[:, 0] * np.pi
     c[:, 4] *= shifts[:, 1]
     c[:, 5] += shifts[:, 2] * np.pi

@@ -902,8 +902,9 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
             for t in ps:
                 if t == T:
                     rows.append(np.linalg.lstsq(np.vstack([path.ja[T], path.jl[T]]), e_end)[0])
-                else:
-                    rows.append(np.linalg.pinv(path.jl[t]) @ (dep if t < T - t else arr))
+                else:  # a waypoint: the depart one k steps in, or the arrive one
+                    waypoint = dep if t == st.waypoint_steps and dep is not None else arr
+                    rows.append(np.linalg.pinv(path.jl[t]) @ waypoint)
             trial[:, robot().arm_dofs(am.arm)] += _spread(T, ps) @ np.array(rows)
         trial_ends = [
             _EndPoses(am, trial, (0, *ps)) for am, ps in zip(spec.arms, pinned, strict=True)
