@@ -27,6 +27,11 @@ def relative(a: Pose, b: Pose) -> Pose:
     return Pose(float(dx), float(dz), b.angle - a.angle)
 
 
+def shifted(pose: Pose, dx: float, dz: float) -> Pose:
+    """``pose`` moved by (dx, dz) in the world, not turned."""
+    return Pose(pose.x + dx, pose.z + dz, pose.angle)
+
+
 def local_point(frame: Pose, x: float, z: float) -> np.ndarray:
     """A point given in ``frame``, in world (x, z)."""
     return np.array([frame.x, frame.z]) + frame.rotation() @ np.array([x, z])

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from cogmodel.geometry.frames import hand_goal, planar_hand
+from cogmodel.geometry.frames import hand_goal, planar_hand, shifted
 from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.keyframes import (
     Grasp,
@@ -130,10 +130,6 @@ def _offset(hand: Pose, distance: float) -> tuple[float, float]:
     return (-distance * math.sin(hand.angle), distance * math.cos(hand.angle))
 
 
-def _shifted(hand: Pose, dx: float, dz: float) -> Pose:
-    return Pose(hand.x + dx, hand.z + dz, hand.angle)
-
-
 #: An idle palm nearer than the separation plus this to a moving hand's keyframe or waypoint
 #: palms gives way: the moving hand's path bends around it only within that margin.
 _GIVE_WAY_MARGIN = 0.03
@@ -166,7 +162,7 @@ def _give_way(
         rise = _rise_over(load, placed, settings)
         if rise is None and not near:
             return None
-        goal = _shifted(hand, 0.0, settings.lift if rise is None else rise)
+        goal = shifted(hand, 0.0, settings.lift if rise is None else rise)
         held = tuple((b, r) for b, (_, r) in zip(load, grasp.held, strict=True))
         depart: tuple[float, float] | None = (0.0, settings.lift)
         width = state.scene.block(grasp.obj).depth / 2
@@ -180,9 +176,9 @@ def _give_way(
         side = math.copysign(settings.approach, home.x - hand.x)
         up = settings.approach + settings.lift
         goals = [
-            _shifted(hand, back[0], back[1] + settings.lift),
-            _shifted(hand, 0.0, up),
-            _shifted(hand, side, up),
+            shifted(hand, back[0], back[1] + settings.lift),
+            shifted(hand, 0.0, up),
+            shifted(hand, side, up),
         ]
         goal = next((g for g in goals if distance(g) >= room), max(goals, key=distance))
         if distance(goal) <= distance(hand):
@@ -202,7 +198,7 @@ def _rise_over(load: list[Block], placed: list[Block], settings: GeometrySetting
     """How far a held load must rise to clear released blocks it overlaps (at their final
     poses or a set-down height above): over their tops by the lift and the place gap."""
     gap = settings.place_gap
-    lifted = [b.moved(_shifted(b.pose, 0.0, settings.lift)) for b in placed]
+    lifted = [b.moved(shifted(b.pose, 0.0, settings.lift)) for b in placed]
     hit = [
         p
         for p, up in zip(placed, lifted, strict=True)
@@ -318,7 +314,7 @@ def advance(
         moving_palms.append(probes(kf.hand)[0][0])
         for base, off in ((start_hand, depart), (kf.hand, arrive)):
             if off is not None:
-                moving_palms.append(probes(_shifted(base, *off))[0][0])
+                moving_palms.append(probes(shifted(base, *off))[0][0])
     placed = [state.scene.block(n).moved(p) for kf in keyframes.values() for n, p in kf.placed]
     for arm in ARMS:
         if arm in keyframes:

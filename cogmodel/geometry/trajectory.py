@@ -53,7 +53,7 @@ from cogmodel.geometry.collision import (
     polygon_clearances,
 )
 from cogmodel.geometry.effort import trajectory_effort
-from cogmodel.geometry.frames import compose, hand_goal, planar_hand
+from cogmodel.geometry.frames import compose, hand_goal, planar_hand, shifted
 from cogmodel.geometry.ik import rotation_error, solve_ik
 from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.scene import Block, Pose
@@ -660,13 +660,13 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         knots = {0: start, T: goal}
         dep = start_hand
         if am.depart is not None:
-            dep = Pose(start_hand.x + am.depart[0], start_hand.z + am.depart[1], start_hand.angle)
+            dep = shifted(start_hand, *am.depart)
             res = solve_ik(am.arm, *hand_goal(dep), seed=start, keep_fingers=bool(am.held))
             if res.ok:
                 knots[k] = np.array(res.q)
         arr = am.goal_hand
         if am.arrive is not None:
-            arr = Pose(arr.x + am.arrive[0], arr.z + am.arrive[1], arr.angle)
+            arr = shifted(arr, *am.arrive)
             res = solve_ik(am.arm, *hand_goal(arr), seed=goal, keep_fingers=bool(am.held))
             if res.ok:
                 knots[T - k] = np.array(res.q)
@@ -740,14 +740,14 @@ def _pass_each_other(spec: SegmentSpec, plans: list) -> list:
         home = rob.home()
         side = rob.arm_points(home, am0.arm)[0, 0] > rob.arm_points(home, am1.arm)[0, 0]
         shift = (1.0 if side else -1.0) * (overlap(0) + _PASSING_GAP) / 2
-        via0 = Pose(via0.x + shift, via0.z, via0.angle)
-        via1 = Pose(via1.x - shift, via1.z, via1.angle)
+        via0 = shifted(via0, shift, 0.0)
+        via1 = shifted(via1, -shift, 0.0)
     elif swaps(0) and overlap(1) + _PASSING_GAP > 0:
         rise = overlap(1) + _PASSING_GAP
         if via0.z >= via1.z:
-            via0 = Pose(via0.x, via0.z + rise, via0.angle)
+            via0 = shifted(via0, 0.0, rise)
         else:
-            via1 = Pose(via1.x, via1.z + rise, via1.angle)
+            via1 = shifted(via1, 0.0, rise)
     return [(plans[0][0], via0), (plans[1][0], via1)]
 
 
