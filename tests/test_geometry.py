@@ -359,7 +359,7 @@ def _guess_ranges(monkeypatch, problem, plan, names, axis):
     monkeypatch.undo()
     spec = specs[0]
     obstacles = [trajectory.Obstacle(b.name, b.corners()) for b in spec.obstacles]
-    guess = trajectory._initial(spec, obstacles, trajectory._VIA_DEVIATIONS[0])
+    guess = next(trajectory._guesses(spec, obstacles))
     via = spec.settings.steps // 2
     out = []
     for am in spec.arms:
@@ -391,3 +391,41 @@ def test_two_hands_swapping_two_blocks_on_the_table_lift_one_over_the_other(monk
     (r_lo, r_hi), (y_lo, y_hi) = _guess_ranges(monkeypatch, problem, plan, ("R", "Y"), axis=1)
     assert r_hi <= y_lo or y_hi <= r_lo  # the guess lifts one over the other
     assert execute(plan, problem).feasible
+
+
+def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
+    """Problem 17's tower swap: the first linearised program is infeasible (the guess puts the
+    right palm through B), so the elastic program takes over; the motion found keeps both palms
+    and wrists out of the block the other hand carries."""
+    from cogmodel.geometry import motion, trajectory
+    from cogmodel.geometry.collision import point_clearances
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(17)
+    first = [g("B", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
+    trajectory.solve_segment.cache_clear()
+    segments, forms = [], []
+    solve = trajectory._Program.solve
+
+    def recording_solve(self, elastic: bool = False) -> str:
+        forms.append(elastic)
+        return solve(self, elastic)
+
+    def recording(spec):
+        segments.append((spec, trajectory.solve_segment(spec)))
+        return segments[-1][1]
+
+    monkeypatch.setattr(trajectory._Program, "solve", recording_solve)
+    monkeypatch.setattr(motion, "solve_segment", recording)
+    assert execute(plan, problem).feasible
+    assert any(forms)
+    spec, seg = next((sp, sg) for sp, sg in segments if all(am.held for am in sp.arms))
+    paths = [trajectory._ArmPath(am, np.array(seg.q)) for am in spec.arms]
+    radii = np.array([radius for _, radius in trajectory._probe_offsets()])
+    for a, b in ((0, 1), (1, 0)):
+        for t in range(1, spec.settings.steps):
+            gaps, _ = point_clearances(
+                paths[a].probes[t][:, [0, 2]], radii, paths[b].corners[0][t][None]
+            )
+            assert gaps.min() > -spec.settings.tolerance, (spec.arms[a].arm, t)

@@ -38,6 +38,7 @@ re-solved; whole segments are cached by their (hashable) inputs, with their effo
 from __future__ import annotations
 
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
@@ -61,6 +62,11 @@ from cogmodel.scene import Block, Pose
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
 _PLANAR_WEIGHT = 1.0
+#: Price per metre of a violated collision row in the elastic program: far above what a
+#: millimetre of clearance is worth to the smoothness cost, so that it only violates a row it
+#: cannot meet within the trust region.
+_ELASTIC_PRICE = 1000.0
+_TILT_FREE = 0.5  # share of the allowed tilt that the elastic program leaves unpriced
 #: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
 #: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations. The
 #: dense Parameters (Jacobian rows) leave explicit zeros in the constraint matrix (other arm's
@@ -191,7 +197,9 @@ class _Program:
         self.p = cp.Parameter((T - 1) * m)
         Q = self.Q
         residual = cp.Variable((T - 1) * m)
-        objective = cp.quad_form(self.x, _smoothness(T, n), assume_PSD=True) + (
+        self.smoothness = _smoothness(T, n)
+        self.out_of_plane = settings.out_of_plane
+        objective = cp.quad_form(self.x, self.smoothness, assume_PSD=True) + (
             _PLANAR_WEIGHT * cp.sum_squares(residual)
         )
         vmax = robot().velocity[robot().arm_dofs("handL")]
@@ -215,21 +223,37 @@ class _Program:
         # steps repeated, not a constraint per step (fewer constraints, less cvxpy overhead).
         inner = Q[1:T]
         cons.append(
-            cp.sum(cp.multiply(self.G, _repeat_rows(T - 1, rows) @ inner), axis=1) >= self.h
-        )
-        cons.append(
             residual == cp.sum(cp.multiply(self.P, _repeat_rows(T - 1, m) @ inner), axis=1) - self.p
         )
-        self.problem = cp.Problem(cp.Minimize(objective), cons)
+        clearance = cp.sum(cp.multiply(self.G, _repeat_rows(T - 1, rows) @ inner), axis=1)
+        self.problem = cp.Problem(cp.Minimize(objective), [*cons, clearance >= self.h])
+        # Its elastic form (same Parameters): every collision row may be violated at an exact
+        # L1 price, so that an iterate whose linearisation has no collision-free step within
+        # the trust region still moves to the least-violating one (SNOPT's elastic mode).
+        # Its planarity residuals are priced the same way beyond half the allowed tilt: else
+        # the price makes turning a loaded hand out of the image plane (which its
+        # linearisation underrates) the cheap way out of the collision rows.
+        slack = cp.Variable((T - 1) * rows, nonneg=True)
+        tilt = cp.Variable((T - 1) * m, nonneg=True)
+        self.elastic = cp.Problem(
+            cp.Minimize(objective + _ELASTIC_PRICE * (cp.sum(slack) + cp.sum(tilt))),
+            [
+                *cons,
+                clearance + slack >= self.h,
+                residual <= _TILT_FREE * settings.out_of_plane + tilt,
+                residual >= -_TILT_FREE * settings.out_of_plane - tilt,
+            ],
+        )
 
-    def solve(self) -> str:
+    def solve(self, elastic: bool = False) -> str:
+        problem = self.elastic if elastic else self.problem
         try:
             # No warm start: a reused Clarabel solver keeps internal state between solves, which
             # made results depend on the order plans were solved in (reports must not).
-            self.problem.solve(solver=cp.CLARABEL, warm_start=False, **_CLARABEL_SETTINGS)
+            problem.solve(solver=cp.CLARABEL, warm_start=False, **_CLARABEL_SETTINGS)
         except cp.error.SolverError as exc:
             return f"solver error: {exc}"
-        return self.problem.status
+        return problem.status
 
 
 @cache
@@ -307,6 +331,37 @@ def _pair_windows(spec: SegmentSpec) -> dict[tuple[int, int], tuple[bool, bool]]
     return out
 
 
+#: (arm, probe, other arm, its held block): a palm or wrist and a block the other hand holds.
+CrossKey = tuple[int, int, int, int]
+
+
+def _cross_windows(spec: SegmentSpec) -> dict[CrossKey, tuple[bool, bool]]:
+    """Each moving hand's palm and wrist against each block the other moving hand holds, and
+    whether they touch at the start and at the end (then exempt near that end, as for pairs)."""
+    if len(spec.arms) != 2 or not any(am.held for am in spec.arms):
+        return {}
+    rob = robot()
+    q_goal = np.array(spec.q_start)
+    for am in spec.arms:
+        q_goal[rob.arm_dofs(am.arm)] = am.goal
+    ends = _Iterate.kinematics(spec, np.array([spec.q_start, q_goal]))
+    out = {}
+    for key in _cross_keys(spec):
+        gap = ends.cross_clearance(key)[0]
+        out[key] = (bool(gap[0] < 2e-3), bool(gap[1] < 2e-3))
+    return out
+
+
+def _cross_keys(spec: SegmentSpec) -> list[CrossKey]:
+    return [
+        (a, i, 1 - a, j)
+        for a in range(len(spec.arms))
+        if len(spec.arms) == 2
+        for i in range(len(_probe_offsets()))
+        for j in range(len(spec.arms[1 - a].held))
+    ]
+
+
 class _ArmPath:
     """One moving arm along an iterate, every step t = 0..T at once.
 
@@ -332,7 +387,7 @@ class _ArmPath:
         backs = np.array([back for back, _ in _probe_offsets()])
         offsets = -approach[:, None, :] * backs[None, :, None]  # (T+1, 2, 3)
         self.probes = self.p[:, None] + offsets
-        self.probe_j = self._point_jacobians(offsets)
+        self.probe_j = self.point_jacobians(offsets)
         self.corners, self.corner_j = [], []
         c, s = np.cos(self.hand[:, 2]), np.sin(self.hand[:, 2])
         for block, rel in am.held:
@@ -357,12 +412,12 @@ class _ArmPath:
                 - self.p[:, None]
             )
             self.corners.append(corners)
-            self.corner_j.append(self._point_jacobians(r3)[:, :, [0, 2]])
+            self.corner_j.append(self.point_jacobians(r3)[:, :, [0, 2]])
 
-    def _point_jacobians(self, r: np.ndarray) -> np.ndarray:
-        """Linear Jacobians (T+1, K, 3, 6) of points rigidly attached to the hand at world
-        offsets ``r`` (T+1, K, 3) from the grasp centre: v = jl qdot + omega x r."""
-        return self.jl[:, None] - np.einsum("tkij,tjc->tkic", _skew(r), self.ja)
+    def point_jacobians(self, r: np.ndarray, steps: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Linear Jacobians (S, K, 3, 6) of points rigidly attached to the hand at world offsets
+        ``r`` (S, K, 3) from the grasp centre at the given steps: v = jl qdot + omega x r."""
+        return self.jl[steps, None] - np.einsum("tkij,tjc->tkic", _skew(r), self.ja[steps])
 
 
 class _Iterate:
@@ -401,10 +456,29 @@ class _Iterate:
                 p, rot = rob.hand_pose(Q[0], arm)
                 self.idle_palms.append(p - rot[:, 2] * _probe_offsets()[0][0])
 
+    @classmethod
+    def kinematics(cls, spec: SegmentSpec, Q: np.ndarray) -> _Iterate:
+        """The arms' kinematics along ``Q`` without the obstacles: enough for the clearances
+        between the two hands' loads."""
+        return cls(spec, Q, [])
+
     def pair_clearance(self, pair: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
         """Clearance (T+1,) and separating normal (T+1, 2) of two held blocks (flat indices)."""
         flat = [c for path in self.arms for c in path.corners]
         return polygon_clearances(flat[pair[0]], flat[pair[1]])
+
+    def cross_clearance(self, key: CrossKey) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """A palm or wrist against a block the other hand holds, per step: clearance (T+1,),
+        separating normal (T+1, 2) and the block's point nearest the probe (T+1, 2)."""
+        a, i, b, j = key
+        centres = self.arms[a].probes[:, i][:, [0, 2]]
+        rects = self.arms[b].corners[j]
+        radius = _probe_offsets()[i][1]
+        # One probe against one rectangle per step: the diagonal of the all-pairs clearances.
+        gaps, normals = point_clearances(centres, np.full(len(centres), radius), rects)
+        steps = np.arange(len(centres))
+        gap, normal = gaps[steps, steps], normals[steps, steps]
+        return gap, normal, centres - normal * (gap + radius)[:, None]
 
 
 def _skip_masks(spec, obstacles, windows) -> list[list[np.ndarray]]:
@@ -424,7 +498,7 @@ def _skip_masks(spec, obstacles, windows) -> list[list[np.ndarray]]:
     return out
 
 
-def _assemble(spec, it: _Iterate, skips, pairs, rows):
+def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
     """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
     h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
     st = spec.settings
@@ -544,6 +618,27 @@ def _assemble(spec, it: _Iterate, skips, pairs, rows):
                 )
                 h[:, r] = np.where(active, value, -1.0)
                 r += 1
+    # A palm or wrist stays out of the block the other moving hand holds: the probe and the
+    # block's point nearest it, each linearised in its own arm's joints.
+    for (a, i, b, j), (touch0, touch1) in cross.items():
+        gap, nrm, nearest = (v[ts] for v in it.cross_clearance((a, i, b, j)))
+        active = (gap < _ACTIVATION) & ~(touch0 & (ts <= k)) & ~(touch1 & (ts >= T - k))
+        pa, pb = it.arms[a], it.arms[b]
+        grip = pb.p[ts]
+        offset = np.stack([nearest[:, 0], grip[:, 1], nearest[:, 1]], axis=1) - grip
+        jb = pb.point_jacobians(offset[:, None], ts)[:, 0][:, [0, 2]]
+        na = np.einsum("tj,tjc->tc", nrm, pa.probe_j[ts, i][:, [0, 2]])
+        nb = np.einsum("tj,tjc->tc", nrm, jb)
+        G[:, r, 6 * a : 6 * a + 6] = np.where(active[:, None], na, 0.0)
+        G[:, r, 6 * b : 6 * b + 6] = np.where(active[:, None], -nb, 0.0)
+        value = (
+            st.clearance
+            - gap
+            + np.einsum("tc,tc->t", na, pa.qa[ts])
+            - np.einsum("tc,tc->t", nb, pb.qa[ts])
+        )
+        h[:, r] = np.where(active, value, -1.0)
+        r += 1
     # Palm separation: between the two moving palms, or from the idle one.
     palm = [
         (6 * a, path.probes[ts, 0], path.probe_j[ts, 0], path.qa[ts])
@@ -568,10 +663,32 @@ def _assemble(spec, it: _Iterate, skips, pairs, rows):
     return G, h, P, pv
 
 
-def _violations(spec, it: _Iterate, obstacles, skips, pairs) -> tuple[float, str]:
+def _held_depths(spec, it: _Iterate, pairs, cross):
+    """How far the two moving hands' loads reach into each other at steps 1..T-1 (-inf where
+    exempt): per pair of held blocks and per palm or wrist against the other hand's blocks,
+    (depths (T-1,), what collides)."""
+    T, k = spec.settings.steps, spec.settings.waypoint_steps
+    ts = np.arange(1, T)
+    flat = [block.name for am in spec.arms for block, _ in am.held]
+    found = []
+    for key, (touch0, touch1) in [*pairs.items(), *cross.items()]:
+        exempt = (touch0 & (ts <= k)) | (touch1 & (ts >= T - k))
+        if len(key) == 2:
+            gap = it.pair_clearance(key)[0][ts]
+            what = f"held blocks {flat[key[0]]} and {flat[key[1]]} collide"
+        else:
+            a, i, b, j = key
+            gap = it.cross_clearance(key)[0][ts]
+            part = "palm" if i == 0 else "wrist"
+            what = f"{spec.arms[a].arm} {part} hits held block {spec.arms[b].held[j][0].name}"
+        found.append((np.where(exempt, -np.inf, -gap), what))
+    return found
+
+
+def _violations(spec, it: _Iterate, obstacles, skips, pairs, cross) -> tuple[float, str]:
     """Largest true constraint violation (m) along the iterate's steps 1..T-1 and what it is."""
     st = spec.settings
-    T, k = st.steps, st.waypoint_steps
+    T = st.steps
     ts = np.arange(1, T)
     found: list[tuple[float, str]] = [(0.0, "")]
     names = [ob.name for ob in obstacles]
@@ -596,12 +713,8 @@ def _violations(spec, it: _Iterate, obstacles, skips, pairs) -> tuple[float, str
             tilt = np.linalg.norm(np.cross(path.rot[ts, :, 1], [0.0, 1.0, 0.0]), axis=1).max()
             if tilt > st.out_of_plane:
                 found.append((float(tilt), f"{am.arm} turns out of the image plane"))
-    flat = [block.name for am in spec.arms for block, _ in am.held]
-    for (i, j), (touch0, touch1) in pairs.items():
-        gap = it.pair_clearance((i, j))[0][ts]
-        exempt = (touch0 & (ts <= k)) | (touch1 & (ts >= T - k))
-        worst = float(np.max(np.where(exempt, -np.inf, -gap)))
-        found.append((worst, f"held blocks {flat[i]} and {flat[j]} collide"))
+    for depth, what in _held_depths(spec, it, pairs, cross):
+        found.append((float(depth.max()), what))
     palms = [path.probes[ts, 0] for path in it.arms] + list(it.idle_palms)
     dist = float(np.min(np.linalg.norm(palms[0] - palms[1], axis=-1)))
     if st.separation - dist > st.tolerance:
@@ -645,18 +758,20 @@ def _end_errors(spec, paths) -> tuple[float, list]:
 _VIA_DEVIATIONS = (1.2, 1.6)
 
 
-def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
-    """Piecewise-linear joint path through IK solutions of the waypoints and a point above."""
+def _guesses(spec: SegmentSpec, obstacles) -> Iterator[np.ndarray]:
+    """Initial guesses, best first: piecewise-linear joint paths through IK solutions of the
+    waypoints and a via point above the obstacles. First the via points of the first passing
+    option (see ``_passing_options``) with each of ``_VIA_DEVIATIONS``, then the other
+    passing options of two loaded hands."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     rob = robot()
-    Q = np.tile(np.array(spec.q_start), (T + 1, 1))
     tops = [float(ob.corners[:, 1].max()) for ob in obstacles if ob.corners is not None]
     plans = []  # per arm: (knots, via pose)
     for am in spec.arms:
         start = np.array(am.start)
         goal = np.array(am.goal)
-        start_hand = planar_hand(*rob.hand_pose(Q[0], am.arm))
+        start_hand = planar_hand(*rob.hand_pose(np.array(spec.q_start), am.arm))
         knots = {0: start, T: goal}
         dep = start_hand
         if am.depart is not None:
@@ -676,9 +791,21 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
         plans.append((knots, Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)))
-    if len(plans) == 2:
-        plans = _pass_each_other(spec, plans)
+    options = _passing_options(spec, plans)
+    for deviation in _VIA_DEVIATIONS:
+        yield _joint_path(spec, options[0], deviation)
+    for option in options[1:]:
+        yield _joint_path(spec, option, _VIA_DEVIATIONS[0])
+
+
+def _joint_path(spec: SegmentSpec, plans: list, max_deviation: float) -> np.ndarray:
+    """The guess through each arm's knots and an IK solution of its via pose."""
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    rob = robot()
+    Q = np.tile(np.array(spec.q_start), (T + 1, 1))
     for am, (knots, via) in zip(spec.arms, plans, strict=True):
+        knots = dict(knots)
         dofs = rob.arm_dofs(am.arm)
         start, goal = knots[0], knots[T]
         # Seeded halfway between the waypoints' joints (and at them); a solution on another IK
@@ -703,52 +830,68 @@ def _initial(spec: SegmentSpec, obstacles, max_deviation: float) -> np.ndarray:
     return Q
 
 
-#: Gap (m) between two held blocks passing each other at the via points of the guess.
+#: Gap (m) between two loaded hands passing each other at the via points of the guess.
 _PASSING_GAP = 0.01
 
 
-def _pass_each_other(spec: SegmentSpec, plans: list) -> list:
-    """Via points of two loaded hands whose blocks swap places: blocks that swap their vertical
-    order (swapping two blocks of a tower at once) pass side by side, so the via points move
-    apart sideways, each to its own shoulder's side (arms do not cross); blocks that swap their
-    left-right order pass one above the other, so the via point already higher (the first
-    arm's on a tie) rises. Either until the blocks' ranges are ``_PASSING_GAP`` apart; other
-    pairs keep their via points."""
+def _body_extent(am: ArmMotion, hand: Pose) -> np.ndarray:
+    """(2, 2): the x and z ranges (rows: min, max) of a loaded hand at a planar pose: its held
+    blocks' corners and its palm and wrist spheres."""
+    approach = np.array([np.sin(hand.angle), -np.cos(hand.angle)])
+    centre = np.array([hand.x, hand.z])
+    points = [np.concatenate(_held_corners(am, hand))]
+    for back, radius in _probe_offsets():
+        probe = centre - approach * back
+        points.append(np.array([probe - radius, probe + radius]))
+    pts = np.concatenate(points)
+    return np.stack([pts.min(axis=0), pts.max(axis=0)])
+
+
+def _passing_options(spec: SegmentSpec, plans: list) -> list[list]:
+    """Via points of the guesses, in the order tried: as planned, and for two loaded hands
+    the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
+    other with ``_PASSING_GAP`` between them at the via points: one body above the other
+    (the one that needs the smaller rise first), or side by side (moved apart by half the
+    overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
+    a tower at once) try side by side first; loads that swap their left-right order, one
+    above the other; other loads, the via points as planned."""
+    if len(plans) != 2 or not all(am.held for am in spec.arms):
+        return [plans]
     rob = robot()
     q = np.array(spec.q_start)
     (am0, am1), (via0, via1) = spec.arms, (plans[0][1], plans[1][1])
-    if not (am0.held and am1.held):
-        return plans
+    body0, body1 = _body_extent(am0, via0), _body_extent(am1, via1)
+    over0 = body1[1, 1] - body0[0, 1] + _PASSING_GAP  # rise of via 0 over body 1
+    over1 = body0[1, 1] - body1[0, 1] + _PASSING_GAP
+    right = body1[1, 0] - body0[0, 0] + _PASSING_GAP  # shift of body 0 right of body 1
+    left = body0[1, 0] - body1[0, 0] + _PASSING_GAP
+    over = sorted(
+        [(over0, (shifted(via0, 0.0, over0), via1)), (over1, (via0, shifted(via1, 0.0, over1)))],
+        key=lambda o: o[0],
+    )
+    aside = sorted(
+        [
+            (right, (shifted(via0, right / 2, 0.0), shifted(via1, -right / 2, 0.0))),
+            (left, (shifted(via0, -left / 2, 0.0), shifted(via1, left / 2, 0.0))),
+        ],
+        key=lambda o: o[0],
+    )
 
-    def corners(am: ArmMotion, hand: Pose) -> np.ndarray:
-        return np.concatenate(_held_corners(am, hand))
+    def centre(am: ArmMotion, hand: Pose) -> np.ndarray:
+        return np.concatenate(_held_corners(am, hand)).mean(axis=0)
 
-    starts = [planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms]
-    ends = [am.goal_hand for am in spec.arms]
-    vias = [corners(am0, via0), corners(am1, via1)]
-
-    def overlap(axis: int) -> float:
-        (a, b) = vias
-        return min(a[:, axis].max(), b[:, axis].max()) - max(a[:, axis].min(), b[:, axis].min())
-
-    def swaps(axis: int) -> bool:
-        before = corners(am0, starts[0])[:, axis].mean() - corners(am1, starts[1])[:, axis].mean()
-        after = corners(am0, ends[0])[:, axis].mean() - corners(am1, ends[1])[:, axis].mean()
-        return before * after < 0
-
-    if swaps(1) and overlap(0) + _PASSING_GAP > 0:
-        home = rob.home()
-        side = rob.arm_points(home, am0.arm)[0, 0] > rob.arm_points(home, am1.arm)[0, 0]
-        shift = (1.0 if side else -1.0) * (overlap(0) + _PASSING_GAP) / 2
-        via0 = shifted(via0, shift, 0.0)
-        via1 = shifted(via1, -shift, 0.0)
-    elif swaps(0) and overlap(1) + _PASSING_GAP > 0:
-        rise = overlap(1) + _PASSING_GAP
-        if via0.z >= via1.z:
-            via0 = shifted(via0, 0.0, rise)
-        else:
-            via1 = shifted(via1, 0.0, rise)
-    return [(plans[0][0], via0), (plans[1][0], via1)]
+    start0, start1 = (planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms)
+    before = centre(am0, start0) - centre(am1, start1)
+    after = centre(am0, am0.goal_hand) - centre(am1, am1.goal_hand)
+    planned = [(0.0, (via0, via1))]
+    if before[1] * after[1] < 0:
+        order = aside + planned + over
+    elif before[0] * after[0] < 0:
+        order = over + planned + aside
+    else:
+        order = planned + over + aside
+    knots = (plans[0][0], plans[1][0])
+    return [[(knots[0], v0), (knots[1], v1)] for _, (v0, v1) in order]
 
 
 @lru_cache(maxsize=8192)
@@ -765,7 +908,8 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     ]
     skips = _skip_masks(spec, obstacles, _contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
     pairs = _pair_windows(spec)
-    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + 1
+    cross = _cross_windows(spec)
+    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + len(cross) + 1
     prog = _program(
         len(spec.arms),
         rows,
@@ -778,12 +922,11 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     prog.limits = (rob.lower[dofs], rob.upper[dofs])
     # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
     first, guesses = None, []
-    for deviation in _VIA_DEVIATIONS:
-        Q0 = _initial(spec, obstacles, deviation)
+    for Q0 in _guesses(spec, obstacles):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
         guesses.append(Q0)
-        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, skips, pairs)
+        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, skips, pairs, cross)
         if ok:
             return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
         first = first or (reason, Q, it)
@@ -791,54 +934,124 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
 
 
-def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs):
-    """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations)."""
+def _linearise(spec, prog: _Program, it: _Iterate, skips, pairs, cross) -> tuple:
+    """Set the program's Parameters to the linearisation around the iterate; return its
+    collision and planarity rows (G, h, P, p), whose values at the iterate are exact."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
+    _, terms = _end_errors(spec, it.arms)
+    for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
+        A = np.vstack([path.ja[T], path.jl[T]])
+        prog.end_A[a].value = A
+        prog.end_c[a].value = A @ path.qa[T] + e_end
+        if dep is not None:
+            prog.dep_A[a].value = path.jl[k]
+            prog.dep_c[a].value = path.jl[k] @ path.qa[k] + dep
+        if arr is not None:
+            prog.arr_A[a].value = path.jl[T - k]
+            prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
     rows = prog.h.shape[0] // (T - 1)
+    G, h, P, p = _assemble(spec, it, skips, pairs, cross, rows)
+    prog.G.value = G.reshape(-1, G.shape[2])
+    prog.h.value = h.reshape(-1)
+    prog.P.value = P.reshape(-1, P.shape[2])
+    prog.p.value = p.reshape(-1)
+    return G, h, P, p
+
+
+def _merit(prog: _Program, qa: np.ndarray, rows: tuple) -> float:
+    """The elastic program's objective with the true (not linearised) collision and planarity
+    values of the iterate ``qa`` (T+1, n), read from its own linearisation ``rows``."""
+    G, h, P, p = rows
+    inner = qa[1:-1]
+    x = qa.reshape(-1)
+    violation = np.maximum(0.0, h - np.einsum("trn,tn->tr", G, inner)).sum()
+    residual = np.einsum("tmn,tn->tm", P, inner) - p
+    tilt = np.maximum(0.0, np.abs(residual) - _TILT_FREE * prog.out_of_plane).sum()
+    return float(
+        x @ (prog.smoothness @ x)
+        + _PLANAR_WEIGHT * np.sum(residual**2)
+        + _ELASTIC_PRICE * (violation + tilt)
+    )
+
+
+#: Trust-region control of the elastic phase: a step is taken if it achieves at least
+#: ``_ACCEPT`` of the decrease of the merit that its program predicted (else the region halves
+#: and the program is solved again); one achieving ``_EXPAND`` of it doubles the region.
+_ACCEPT, _EXPAND = 0.1, 0.75
+_SHRINK, _GROW = 0.5, 1.5
+_SMALLEST_REGION = 0.01  # rad
+_STALL, _STALL_RATIO = 2, 0.8
+
+
+def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross):
+    """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations).
+
+    While the linearised program is feasible, each iteration takes its solution. Once it is
+    not (a guess or an iterate whose linearisation has no collision-free step), the segment
+    goes on with the elastic program under a trust region controlled by the merit (TrajOpt's
+    scheme): a step that fails to decrease the true merit is not taken."""
+    st = spec.settings
     reason = "not converged"
     it = _Iterate(spec, Qfull, obstacles)
+    rows = _linearise(spec, prog, it, skips, pairs, cross)
+    elastic, merit, region = False, 0.0, st.trust_region
+    history: list[float] = []  # worst violations after the elastic steps taken
     for iteration in range(1, st.max_iterations + 1):
-        _, terms = _end_errors(spec, it.arms)
-        for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
-            A = np.vstack([path.ja[T], path.jl[T]])
-            prog.end_A[a].value = A
-            prog.end_c[a].value = A @ path.qa[T] + e_end
-            if dep is not None:
-                prog.dep_A[a].value = path.jl[k]
-                prog.dep_c[a].value = path.jl[k] @ path.qa[k] + dep
-            if arr is not None:
-                prog.arr_A[a].value = path.jl[T - k]
-                prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
-        G, h, P, p = _assemble(spec, it, skips, pairs, rows)
-        prog.G.value = G.reshape(-1, G.shape[2])
-        prog.h.value = h.reshape(-1)
-        prog.P.value = P.reshape(-1, P.shape[2])
-        prog.p.value = p.reshape(-1)
         qbar = Qfull[:, dofs]
-        # A guess far from feasible (e.g. too fast for the velocity limits) may need a wider
-        # trust region: widen it up to twice before giving up.
-        for widen in range(3):
-            delta = st.trust_region * 3**widen
-            prog.lo.value = np.maximum(prog.limits[0], qbar - delta)
-            prog.hi.value = np.minimum(prog.limits[1], qbar + delta)
+        status = "infeasible"
+        if not elastic:
+            prog.lo.value = np.maximum(prog.limits[0], qbar - region)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + region)
             status = prog.solve()
+            if status not in ("optimal", "optimal_inaccurate"):
+                elastic, merit, region = True, _merit(prog, qbar, rows), region * _SHRINK
+        # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
+        # the velocity limits) may need a wider trust region: widened up to twice.
+        for widen in range(3 if elastic else 0):
+            prog.lo.value = np.maximum(prog.limits[0], qbar - region * 3**widen)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + region * 3**widen)
+            status = prog.solve(elastic=True)
             if status in ("optimal", "optimal_inaccurate"):
                 break
         if status not in ("optimal", "optimal_inaccurate"):
             reason = f"trajectory program {status} at iteration {iteration}"
             break
-        Qfull = Qfull.copy()
-        Qfull[:, dofs] = prog.Q.value
-        Qfull = _restore(spec, Qfull, prog.limits, dofs)
-        it = _Iterate(spec, Qfull, obstacles)
+        trial = Qfull.copy()
+        trial[:, dofs] = prog.Q.value
+        trial = _restore(spec, trial, prog.limits, dofs)
+        trial_it = _Iterate(spec, trial, obstacles)
+        if elastic:
+            predicted = merit - float(prog.elastic.value)
+            trial_rows = _assemble(
+                spec, trial_it, skips, pairs, cross, prog.h.shape[0] // (st.steps - 1)
+            )
+            trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+            if merit - trial_merit < _ACCEPT * predicted:
+                region *= _SHRINK
+                reason = f"not converged: no step decreases the merit after {iteration} iterations"
+                if region < _SMALLEST_REGION:
+                    break
+                continue
+            if merit - trial_merit > _EXPAND * predicted:
+                region = min(region * _GROW, st.trust_region)
+            merit = trial_merit
+        Qfull, it = trial, trial_it
         err, _ = _end_errors(spec, it.arms)
-        viol, what = _violations(spec, it, obstacles, skips, pairs)
+        viol, what = _violations(spec, it, obstacles, skips, pairs, cross)
         if err < st.tolerance and viol < st.tolerance:
             return True, "", Qfull, iteration
         reason = f"not converged after {iteration} iterations: " + (
             f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
         )
+        if elastic:
+            # A guess stuck in a local minimum (a palm held inside a block, say) is left for
+            # the next one: its worst violation fell by less than a fifth in _STALL steps.
+            history.append(viol)
+            if len(history) > _STALL and viol > _STALL_RATIO * history[-1 - _STALL]:
+                reason += f" (stalled after {iteration} iterations)"
+                break
+        rows = _linearise(spec, prog, it, skips, pairs, cross)
     return False, reason, Qfull, iteration
 
 
