@@ -921,12 +921,19 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     prog.q0.value = np.array(spec.q_start)[dofs]
     prog.limits = (rob.lower[dofs], rob.upper[dofs])
     # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
-    first, guesses = None, []
+    # The guesses share a budget of iterations: a segment no guess can solve (most of them
+    # infeasible for good) costs at most twice what one guess may take.
+    first, guesses, budget = None, [], 2 * st.max_iterations
     for Q0 in _guesses(spec, obstacles):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
+        if budget <= 0:
+            break
         guesses.append(Q0)
-        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, obstacles, skips, pairs, cross)
+        ok, reason, Q, it = _scp(
+            spec, prog, Q0, dofs, obstacles, skips, pairs, cross, min(budget, st.max_iterations)
+        )
+        budget -= it
         if ok:
             return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
         first = first or (reason, Q, it)
@@ -984,7 +991,7 @@ _SMALLEST_REGION = 0.01  # rad
 _STALL, _STALL_RATIO = 2, 0.8
 
 
-def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross):
+def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations: int):
     """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations).
 
     While the linearised program is feasible, each iteration takes its solution. Once it is
@@ -997,7 +1004,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross):
     rows = _linearise(spec, prog, it, skips, pairs, cross)
     elastic, merit, region = False, 0.0, st.trust_region
     history: list[float] = []  # worst violations after the elastic steps taken
-    for iteration in range(1, st.max_iterations + 1):
+    for iteration in range(1, max_iterations + 1):
         qbar = Qfull[:, dofs]
         status = "infeasible"
         if not elastic:
