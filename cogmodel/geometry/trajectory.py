@@ -758,7 +758,7 @@ def _end_errors(spec, paths) -> tuple[float, list]:
 _VIA_DEVIATIONS = (1.2, 1.6)
 
 
-def _guesses(spec: SegmentSpec, obstacles) -> Iterator[np.ndarray]:
+def _guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.ndarray]:
     """Initial guesses, best first: piecewise-linear joint paths through IK solutions of the
     waypoints and a via point above the obstacles. First the via points of the first passing
     option (see ``_passing_options``) with each of ``_VIA_DEVIATIONS``, then the other
@@ -791,7 +791,17 @@ def _guesses(spec: SegmentSpec, obstacles) -> Iterator[np.ndarray]:
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
         plans.append((knots, Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)))
-    options = _passing_options(spec, plans)
+    # Whether the via points as planned take a hand through the other hand's load.
+    collides = bool(pairs or cross) and any(
+        np.any(depth > 0.0)
+        for depth, _ in _held_depths(
+            spec,
+            _Iterate.kinematics(spec, _joint_path(spec, plans, _VIA_DEVIATIONS[0])),
+            pairs,
+            cross,
+        )
+    )
+    options = _passing_options(spec, plans, collides)
     for deviation in _VIA_DEVIATIONS:
         yield _joint_path(spec, options[0], deviation)
     for option in options[1:]:
@@ -847,14 +857,15 @@ def _body_extent(am: ArmMotion, hand: Pose) -> np.ndarray:
     return np.stack([pts.min(axis=0), pts.max(axis=0)])
 
 
-def _passing_options(spec: SegmentSpec, plans: list) -> list[list]:
+def _passing_options(spec: SegmentSpec, plans: list, collides: bool) -> list[list]:
     """Via points of the guesses, in the order tried: as planned, and for two loaded hands
     the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
     (the one that needs the smaller rise first), or side by side (moved apart by half the
     overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
     a tower at once) try side by side first; loads that swap their left-right order, one
-    above the other; other loads, the via points as planned."""
+    above the other, and so do other loads whose guess ``collides`` (takes a hand into the
+    other hand's load); else the via points as planned come first."""
     if len(plans) != 2 or not all(am.held for am in spec.arms):
         return [plans]
     rob = robot()
@@ -886,7 +897,7 @@ def _passing_options(spec: SegmentSpec, plans: list) -> list[list]:
     planned = [(0.0, (via0, via1))]
     if before[1] * after[1] < 0:
         order = aside + planned + over
-    elif before[0] * after[0] < 0:
+    elif before[0] * after[0] < 0 or collides:
         order = over + planned + aside
     else:
         order = planned + over + aside
@@ -924,7 +935,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     # The guesses share a budget of iterations: a segment no guess can solve (most of them
     # infeasible for good) costs at most twice what one guess may take.
     first, guesses, budget = None, [], 2 * st.max_iterations
-    for Q0 in _guesses(spec, obstacles):
+    for Q0 in _guesses(spec, obstacles, pairs, cross):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
         if budget <= 0:
