@@ -38,7 +38,7 @@ re-solved; whole segments are cached by their (hashable) inputs, with their effo
 from __future__ import annotations
 
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
@@ -791,16 +791,12 @@ def _guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.ndarray]
         )
         z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
         plans.append((knots, Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)))
-    # Whether the via points as planned take a hand through the other hand's load.
-    collides = bool(pairs or cross) and any(
-        np.any(depth > 0.0)
-        for depth, _ in _held_depths(
-            spec,
-            _Iterate.kinematics(spec, _joint_path(spec, plans, _VIA_DEVIATIONS[0])),
-            pairs,
-            cross,
-        )
-    )
+
+    def collides() -> bool:
+        """Whether the via points as planned take a hand into the other hand's load."""
+        guess = _Iterate.kinematics(spec, _joint_path(spec, plans, _VIA_DEVIATIONS[0]))
+        return any(np.any(depth > 0.0) for depth, _ in _held_depths(spec, guess, pairs, cross))
+
     options = _passing_options(spec, plans, collides)
     for deviation in _VIA_DEVIATIONS:
         yield _joint_path(spec, options[0], deviation)
@@ -857,15 +853,15 @@ def _body_extent(am: ArmMotion, hand: Pose) -> np.ndarray:
     return np.stack([pts.min(axis=0), pts.max(axis=0)])
 
 
-def _passing_options(spec: SegmentSpec, plans: list, collides: bool) -> list[list]:
+def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool]) -> list[list]:
     """Via points of the guesses, in the order tried: as planned, and for two loaded hands
     the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
     (the one that needs the smaller rise first), or side by side (moved apart by half the
     overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
     a tower at once) try side by side first; loads that swap their left-right order, one
-    above the other, and so do other loads whose guess ``collides`` (takes a hand into the
-    other hand's load); else the via points as planned come first."""
+    above the other, and so do other loads whose planned guess ``collides()`` (takes a hand
+    into the other hand's load); else the via points as planned come first."""
     if len(plans) != 2 or not all(am.held for am in spec.arms):
         return [plans]
     rob = robot()
@@ -897,7 +893,7 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: bool) -> list[lis
     planned = [(0.0, (via0, via1))]
     if before[1] * after[1] < 0:
         order = aside + planned + over
-    elif before[0] * after[0] < 0 or collides:
+    elif before[0] * after[0] < 0 or collides():
         order = over + planned + aside
     else:
         order = planned + over + aside
