@@ -359,7 +359,7 @@ def _guess_ranges(monkeypatch, problem, plan, names, axis):
     monkeypatch.undo()
     spec = specs[0]
     obstacles = [trajectory.Obstacle(b.name, b.corners()) for b in spec.obstacles]
-    windows = trajectory._pair_windows(spec), trajectory._cross_windows(spec)
+    windows = trajectory._pair_windows(spec), trajectory._cross_windows(spec)[0]
     guess = next(trajectory._guesses(spec, obstacles, *windows))
     via = spec.settings.steps // 2
     out = []

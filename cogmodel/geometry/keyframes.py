@@ -266,12 +266,16 @@ def release_keyframe(
 
     ``scene`` holds the held blocks at the hand's current pose; ``gap`` is the free space kept
     around a block placed on the table; ``in_flight``: blocks the other hand is moving at the
-    same time (their current poses are about to change, so they block nothing). ``done``: the
-    keyframes the other hand reaches at the same time (chosen first): a parking place keeps the
-    blocks clear of its palm and wrist there.
+    same time (their current poses are about to change, so they block nothing, unless ``done``
+    has put them at their new places). ``done``: the keyframes the other hand reaches at the
+    same time (chosen first): a parking place keeps the blocks clear of its palm and wrist
+    there, and this hand clear of the blocks they release.
     """
     obj = scene.block(move.obj)
-    held = set(grasp.names) | in_flight
+    # A block the other hand releases at the same time, already at its new place in ``scene``,
+    # blocks like any other.
+    released = {n for kf in done for n, _ in kf.placed}
+    held = set(grasp.names) | (in_flight - released)
     others = [b for b in scene.blocks if b.name not in held]
     tol = scene.tolerances
     if move.kind == "fix":

@@ -227,12 +227,14 @@ def advance(
     scene = state.scene
     keyframes: dict[str, Keyframe] = {}
     palms: dict[str, np.ndarray] = {a: probes(state.hand(a))[0][0] for a in ARMS}
-    # A parking place is chosen after a concurrent Fix (whose pose is given), so that it can
-    # leave room for that hand.
+    # A grasp is chosen after a concurrent release, with the released block at its new place
+    # (where it is when the grasp is made), so that the grasping hand keeps out of it; a
+    # parking place after a concurrent Fix (whose pose is given), so that it can leave room
+    # for that hand.
     fixing = any(m.kind == "fix" for m in moves)
     parking = {m.hand for m in moves if fixing and m.kind == "place" and m.support == TABLE}
     try:
-        for m in sorted(moves, key=lambda m: (m.hand in parking, m.hand)):
+        for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind == "grasp", m.hand)):
             seed = q[rob.arm_dofs(m.hand)]
             clearance = settings.trajectory.clearance
             if m.kind == "grasp":

@@ -335,21 +335,32 @@ def _pair_windows(spec: SegmentSpec) -> dict[tuple[int, int], tuple[bool, bool]]
 CrossKey = tuple[int, int, int, int]
 
 
-def _cross_windows(spec: SegmentSpec) -> dict[CrossKey, tuple[bool, bool]]:
+def _cross_windows(spec: SegmentSpec) -> tuple[dict[CrossKey, tuple[bool, bool]], str]:
     """Each moving hand's palm and wrist against each block the other moving hand holds, and
-    whether they touch at the start and at the end (then exempt near that end, as for pairs)."""
+    whether they touch at the start and at the end (then exempt near that end, as for pairs);
+    with what is wrong if one is inside such a block at an end (keyframes that no trajectory
+    can mend), else ""."""
     if len(spec.arms) != 2 or not any(am.held for am in spec.arms):
-        return {}
+        return {}, ""
     rob = robot()
     q_goal = np.array(spec.q_start)
     for am in spec.arms:
         q_goal[rob.arm_dofs(am.arm)] = am.goal
     ends = _Iterate.kinematics(spec, np.array([spec.q_start, q_goal]))
-    out = {}
+    out, deepest = {}, (spec.settings.tolerance, "")
     for key in _cross_keys(spec):
         gap = ends.cross_clearance(key)[0]
         out[key] = (bool(gap[0] < 2e-3), bool(gap[1] < 2e-3))
-    return out
+        a, i, b, j = key
+        for end, depth in (("start", -gap[0]), ("end", -gap[1])):
+            if depth > deepest[0]:
+                part = "palm" if i == 0 else "wrist"
+                what = (
+                    f"at the {end}, the {spec.arms[a].arm} {part} is {depth * 1000:.0f} mm inside "
+                    f"block {spec.arms[b].held[j][0].name}, held by {spec.arms[b].arm}"
+                )
+                deepest = (depth, what)
+    return out, deepest[1]
 
 
 def _cross_keys(spec: SegmentSpec) -> list[CrossKey]:
@@ -915,7 +926,10 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     ]
     skips = _skip_masks(spec, obstacles, _contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
     pairs = _pair_windows(spec)
-    cross = _cross_windows(spec)
+    cross, overlap = _cross_windows(spec)
+    if overlap:
+        Q = np.tile(np.array(spec.q_start), (st.steps + 1, 1))
+        return _segment(spec, Q, False, overlap, 0, time.perf_counter() - t0)
     rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + len(cross) + 1
     prog = _program(
         len(spec.arms),
