@@ -430,3 +430,39 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
                 paths[a].probes[t][:, [0, 2]], radii, paths[b].corners[0][t][None]
             )
             assert gaps.min() > -spec.settings.tolerance, (spec.arms[a].arm, t)
+
+
+def test_a_parking_hand_keeps_clear_of_the_block_the_other_hand_fixes_at_once():
+    """Problem 16, t=2: the left hand fixes R on the table while the right one parks Y there;
+    the parking place is chosen so that the right palm and wrist end clear of R's new place."""
+    from cogmodel.geometry.keyframes import hand_blocker
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(16)
+    first = [g("R", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("R", "table", "handL"), place("Y", "table", "handR")]])
+    state = advance(initial_state(problem), plan.at(1), problem).state
+    out = advance(state, plan.at(2), problem)
+    assert out.feasible, out.reason
+    r = out.state.scene.block("R")
+    assert r.pose == problem.target.block("R").pose
+    assert hand_blocker(out.state.hand("handR"), [r], 0.0) is None
+
+
+def test_keyframes_that_put_a_palm_inside_the_other_hands_load_are_infeasible():
+    """Problem 28: at t=2 the left hand parks B (Y riding on it) where the right hand, holding
+    R, has its palm; no trajectory can mend that, so the plan is infeasible, saying why."""
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(28)
+    riding = ("Y",)
+    first = [Move("grasp", "B", "handL", carried=riding), g("R", "handR")]
+    rest = [
+        [Move("place", "B", "handL", "table", riding)],
+        [Move("grasp", "B", "handL", carried=riding)],
+    ]
+    last = [Move("fix", "B", "handL", "table", riding), fix("R", "Y", "handR")]
+    motion_ = execute(plan_of(problem, [first, *rest, last]), problem)
+    assert not motion_.feasible
+    assert motion_.failed_at == 2
+    assert "palm is" in motion_.reason and "inside block Y, held by handL" in motion_.reason

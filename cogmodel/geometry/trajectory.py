@@ -6,8 +6,7 @@ iteration solves a quadratic program around the previous trajectory:
 * minimise the squared joint accelerations (the start and end repeated, KOMO's prefix, so the
   motion starts and ends at rest), plus a penalty keeping a loaded hand's closing axis along
   world y, so that held blocks stay in the image plane (checked: at most ``out_of_plane`` rad);
-* joint position and velocity limits; the start fixed; a trust region around the last iterate
-  (widened when the program is infeasible within it);
+* joint position and velocity limits; the start fixed; a trust region around the last iterate;
 * forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
   (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
   the grasp direction) ``k`` steps from either end;
@@ -15,24 +14,35 @@ iteration solves a quadratic program around the previous trajectory:
   corner of each held block (``tolerance`` away, so that linearisation errors stay within it),
   out of the blocks on the table and above the table; blocks a held block touches at the start
   (or end) are exempt for the first (last) ``k`` steps, when it lifts off (sets down);
-* the two palms at least ``separation`` apart, linearised along the line between them, and the
-  blocks held by two simultaneously moving hands kept apart by the same kind of half-space
-  (each separating axis linearised in both arms' joints). A palm or wrist is not kept out of
-  the block the other moving hand holds (rows for it, as soft penalties, made the swaps of two
-  blocks take up to three times the QPs; see the README).
+* when both hands move: the two palms at least ``separation`` apart, the blocks they hold apart,
+  and each palm and wrist out of the blocks the other hand holds (``clearance`` away), each row
+  linearised in both arms' joints (exempt near an end where they touch there). A palm or wrist
+  that would end inside the other hand's block (the keyframes conflict) makes the segment
+  infeasible at once.
+
+While the linearised program is feasible, each iteration takes its solution. When it is not
+(typically a guess that takes one hand through the other hand's load), the guess goes on with
+the program's elastic form: every collision row may be violated at an exact L1 price, and a
+loaded hand's tilt beyond half the allowed one too, under a trust region that a merit function
+(the elastic objective at the true kinematics) controls, as in TrajOpt: a step that achieves
+less than a tenth of its predicted decrease is not taken and the region halves; one that
+achieves three quarters of it widens the region. A guess whose worst violation stalls (falls
+by less than a fifth in two steps taken) is left for the next guess.
 
 Each QP solution gets a second-order correction (``_restore``): Gauss-Newton steps put the
 waypoints and the end back on their targets, spread over the path with least squared
 acceleration, so that the linearisation error of the end conditions does not cost another QP.
 It stops when the true (not linearised) end-effector and waypoint errors are below
 ``tolerance`` (1 mm) and no constraint is violated by more than it; else, after
-``max_iterations``, that initial guess has failed. The guess is piecewise linear in the joints
-through the waypoints and a via point above the obstacles (two held blocks that swap places
-pass each other there, see ``_pass_each_other``); when it fails, a guess whose via point may
-lie on an IK branch a little farther away is tried (see ``_VIA_DEVIATIONS``), and only when
-every guess fails is the segment infeasible, with the first guess's reason. Programs are built
-once per structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and
-re-solved; whole segments are cached by their (hashable) inputs, with their effort and work.
+``max_iterations``, that initial guess has failed. The guesses (``_guesses``) are piecewise
+linear in the joints through the waypoints and a via point above the obstacles; for two
+loaded hands, the via points may first be moved so that the hands with their loads pass each
+other, one above the other or side by side (see ``_passing_options``); a guess whose via point
+may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
+guesses of a segment share twice one guess's iterations, and only when every guess tried fails
+is the segment infeasible, with the first guess's reason. Programs are built once per
+structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and re-solved;
+whole segments are cached by their (hashable) inputs, with their effort and work.
 """
 
 from __future__ import annotations
