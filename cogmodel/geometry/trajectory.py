@@ -1084,9 +1084,11 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
         )
         if elastic:
             # A guess stuck in a local minimum (a palm held inside a block, say) is left for
-            # the next one: its worst violation fell by less than a fifth in _STALL steps.
-            history.append(viol)
-            if len(history) > _STALL and viol > _STALL_RATIO * history[-1 - _STALL]:
+            # the next one: its worst error (a violation or the end-effector's) fell by less
+            # than a fifth in _STALL steps.
+            worst = max(err, viol)
+            history.append(worst)
+            if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
                 reason += f" (stalled after {iteration} iterations)"
                 break
         rows = _linearise(spec, prog, it, skips, pairs, cross)
