@@ -26,8 +26,8 @@ the program's elastic form: every collision row may be violated at an exact L1 p
 loaded hand's tilt beyond half the allowed one too, under a trust region that a merit function
 (the elastic objective at the true kinematics) controls, as in TrajOpt: a step that achieves
 less than a tenth of its predicted decrease is not taken and the region halves; one that
-achieves three quarters of it widens the region. A guess whose worst violation stalls (falls
-by less than a fifth in two steps taken) is left for the next guess.
+achieves three quarters of it widens the region. A guess whose worst error (a violation or the
+end-effector's) stalls, falling by less than a fifth in two steps taken, is left for the next.
 
 Each QP solution gets a second-order correction (``_restore``): Gauss-Newton steps put the
 waypoints and the end back on their targets, spread over the path with least squared
@@ -374,10 +374,11 @@ def _cross_windows(spec: SegmentSpec) -> tuple[dict[CrossKey, tuple[bool, bool]]
 
 
 def _cross_keys(spec: SegmentSpec) -> list[CrossKey]:
+    if len(spec.arms) != 2:
+        return []
     return [
         (a, i, 1 - a, j)
-        for a in range(len(spec.arms))
-        if len(spec.arms) == 2
+        for a in range(2)
         for i in range(len(_probe_offsets()))
         for j in range(len(spec.arms[1 - a].held))
     ]
@@ -972,9 +973,10 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
 
 
-def _linearise(spec, prog: _Program, it: _Iterate, skips, pairs, cross) -> tuple:
+def _linearise(spec, prog: _Program, it: _Iterate, skips, pairs, cross, rows=None) -> tuple:
     """Set the program's Parameters to the linearisation around the iterate; return its
-    collision and planarity rows (G, h, P, p), whose values at the iterate are exact."""
+    collision and planarity rows (G, h, P, p), whose values at the iterate are exact (``rows``:
+    those rows if already assembled)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     _, terms = _end_errors(spec, it.arms)
@@ -988,8 +990,7 @@ def _linearise(spec, prog: _Program, it: _Iterate, skips, pairs, cross) -> tuple
         if arr is not None:
             prog.arr_A[a].value = path.jl[T - k]
             prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
-    rows = prog.h.shape[0] // (T - 1)
-    G, h, P, p = _assemble(spec, it, skips, pairs, cross, rows)
+    G, h, P, p = rows or _assemble(spec, it, skips, pairs, cross, prog.h.shape[0] // (T - 1))
     prog.G.value = G.reshape(-1, G.shape[2])
     prog.h.value = h.reshape(-1)
     prog.P.value = P.reshape(-1, P.shape[2])
@@ -1014,8 +1015,10 @@ def _merit(prog: _Program, qa: np.ndarray, rows: tuple) -> float:
 
 
 #: Trust-region control of the elastic phase: a step is taken if it achieves at least
-#: ``_ACCEPT`` of the decrease of the merit that its program predicted (else the region halves
-#: and the program is solved again); one achieving ``_EXPAND`` of it doubles the region.
+#: ``_ACCEPT`` of the decrease of the merit that its program predicted (else the region shrinks
+#: by ``_SHRINK`` and the program is solved again); one achieving ``_EXPAND`` of it grows the
+#: region by ``_GROW``, up to the settings' trust region. A guess stalls (see ``_scp``) when its
+#: worst error after ``_STALL`` steps taken is more than ``_STALL_RATIO`` of what it was.
 _ACCEPT, _EXPAND = 0.1, 0.75
 _SHRINK, _GROW = 0.5, 1.5
 _SMALLEST_REGION = 0.01  # rad
@@ -1034,7 +1037,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
     it = _Iterate(spec, Qfull, obstacles)
     rows = _linearise(spec, prog, it, skips, pairs, cross)
     elastic, merit, region = False, 0.0, st.trust_region
-    history: list[float] = []  # worst violations after the elastic steps taken
+    history: list[float] = []  # worst errors after the elastic steps taken
     for iteration in range(1, max_iterations + 1):
         qbar = Qfull[:, dofs]
         status = "infeasible"
@@ -1059,6 +1062,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
         trial[:, dofs] = prog.Q.value
         trial = _restore(spec, trial, prog.limits, dofs)
         trial_it = _Iterate(spec, trial, obstacles)
+        trial_rows = None
         if elastic:
             predicted = merit - float(prog.elastic.value)
             trial_rows = _assemble(
@@ -1091,7 +1095,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
             if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
                 reason += f" (stalled after {iteration} iterations)"
                 break
-        rows = _linearise(spec, prog, it, skips, pairs, cross)
+        rows = _linearise(spec, prog, it, skips, pairs, cross, trial_rows)
     return False, reason, Qfull, iteration
 
 
