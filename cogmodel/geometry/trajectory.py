@@ -186,6 +186,7 @@ class _Program:
 
     def __init__(self, n_arms: int, rows: int, depart: tuple[bool, ...], arrive, settings):
         T, k, n = settings.steps, settings.waypoint_steps, 6 * n_arms
+        self.rows = rows  # collision rows per step
         self.x = cp.Variable((T + 1) * n)
         self.Q = cp.reshape(self.x, (T + 1, n), order="C")
         self.q0 = cp.Parameter(n)
@@ -524,7 +525,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
     """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
     h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
     st = spec.settings
-    T, k = st.steps, st.waypoint_steps
+    T = st.steps
     n_arms = len(spec.arms)
     n = 6 * n_arms
     ts = np.arange(1, T)
@@ -614,12 +615,12 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
         flat = [
             (6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))
         ]
-        for (i, j), (touch0, touch1) in pairs.items():
+        for (i, j), touch in pairs.items():
             (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
             s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
             gap, nrm = it.pair_clearance((i, j))
             gap, nrm = gap[ts], nrm[ts]
-            active = (gap < _ACTIVATION) & ~(touch0 & (ts <= k)) & ~(touch1 & (ts >= T - k))
+            active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
             cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
             star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
             cb_star = cb[np.arange(nt), star]
@@ -642,9 +643,9 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
                 r += 1
     # A palm or wrist stays out of the block the other moving hand holds: the probe and the
     # block's point nearest it, each linearised in its own arm's joints.
-    for (a, i, b, j), (touch0, touch1) in cross.items():
+    for (a, i, b, j), touch in cross.items():
         gap, nrm, nearest = (v[ts] for v in it.cross_clearance((a, i, b, j)))
-        active = (gap < _ACTIVATION) & ~(touch0 & (ts <= k)) & ~(touch1 & (ts >= T - k))
+        active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
         pa, pb = it.arms[a], it.arms[b]
         grip = pb.p[ts]
         offset = np.stack([nearest[:, 0], grip[:, 1], nearest[:, 1]], axis=1) - grip
@@ -685,16 +686,24 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
     return G, h, P, pv
 
 
+def _exempt_near_touch(
+    touch: tuple[bool, bool], ts: np.ndarray, st: TrajectorySettings
+) -> np.ndarray:
+    """Steps ``ts`` exempt from a row between two bodies that touch at the start (the first
+    ``k`` steps, while they part) or at the end (the last ``k``, while they meet)."""
+    k = st.waypoint_steps
+    return (touch[0] & (ts <= k)) | (touch[1] & (ts >= st.steps - k))
+
+
 def _held_depths(spec, it: _Iterate, pairs, cross):
     """How far the two moving hands' loads reach into each other at steps 1..T-1 (-inf where
     exempt): per pair of held blocks and per palm or wrist against the other hand's blocks,
     (depths (T-1,), what collides)."""
-    T, k = spec.settings.steps, spec.settings.waypoint_steps
-    ts = np.arange(1, T)
+    ts = np.arange(1, spec.settings.steps)
     flat = [block.name for am in spec.arms for block, _ in am.held]
     found = []
-    for key, (touch0, touch1) in [*pairs.items(), *cross.items()]:
-        exempt = (touch0 & (ts <= k)) | (touch1 & (ts >= T - k))
+    for key, touch in [*pairs.items(), *cross.items()]:
+        exempt = _exempt_near_touch(touch, ts, spec.settings)
         if len(key) == 2:
             gap = it.pair_clearance(key)[0][ts]
             what = f"held blocks {flat[key[0]]} and {flat[key[1]]} collide"
@@ -990,7 +999,7 @@ def _linearise(spec, prog: _Program, it: _Iterate, skips, pairs, cross, rows=Non
         if arr is not None:
             prog.arr_A[a].value = path.jl[T - k]
             prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
-    G, h, P, p = rows or _assemble(spec, it, skips, pairs, cross, prog.h.shape[0] // (T - 1))
+    G, h, P, p = rows or _assemble(spec, it, skips, pairs, cross, prog.rows)
     prog.G.value = G.reshape(-1, G.shape[2])
     prog.h.value = h.reshape(-1)
     prog.P.value = P.reshape(-1, P.shape[2])
@@ -1065,9 +1074,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
         trial_rows = None
         if elastic:
             predicted = merit - float(prog.elastic.value)
-            trial_rows = _assemble(
-                spec, trial_it, skips, pairs, cross, prog.h.shape[0] // (st.steps - 1)
-            )
+            trial_rows = _assemble(spec, trial_it, skips, pairs, cross, prog.rows)
             trial_merit = _merit(prog, trial[:, dofs], trial_rows)
             if merit - trial_merit < _ACCEPT * predicted:
                 region *= _SHRINK
