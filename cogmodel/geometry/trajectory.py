@@ -869,6 +869,10 @@ def _joint_path(spec: SegmentSpec, plans: list, max_deviation: float) -> np.ndar
 
 #: Gap (m) between two loaded hands passing each other at the via points of the guess.
 _PASSING_GAP = 0.01
+#: Least offset (m) of two loads' centres, before and after the move, for their order along an
+#: axis to count as swapped: loads side by side at one height (offset ~0, its sign mere
+#: numerical noise of the previous segment) do not swap their vertical order.
+_SWAP_MARGIN = 0.01
 
 
 def _body_extent(am: ArmMotion, hand: Pose) -> np.ndarray:
@@ -890,8 +894,8 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
     (the one that needs the smaller rise first), or side by side (moved apart by half the
     overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
-    a tower at once) try side by side first; loads that swap their left-right order, one
-    above the other, and so do other loads whose planned guess ``collides()`` (takes a hand
+    a tower at once, by more than ``_SWAP_MARGIN``) try side by side first; loads that swap their
+    left-right order, one above the other, and so do other loads whose planned guess ``collides()`` (takes a hand
     into the other hand's load); else the via points as planned come first."""
     if len(plans) != 2 or not all(am.held for am in spec.arms):
         return [plans]
@@ -921,10 +925,18 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     start0, start1 = (planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms)
     before = centre(am0, start0) - centre(am1, start1)
     after = centre(am0, am0.goal_hand) - centre(am1, am1.goal_hand)
+
+    def swapped(axis: int) -> bool:
+        """Whether the loads' order along x (0) or z (1) is clearly reversed by the move."""
+        return (
+            before[axis] * after[axis] < 0
+            and min(abs(before[axis]), abs(after[axis])) > _SWAP_MARGIN
+        )
+
     planned = [(0.0, (via0, via1))]
-    if before[1] * after[1] < 0:
+    if swapped(1):
         order = aside + planned + over
-    elif before[0] * after[0] < 0 or collides():
+    elif swapped(0) or collides():
         order = over + planned + aside
     else:
         order = planned + over + aside
