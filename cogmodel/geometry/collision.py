@@ -34,34 +34,36 @@ def point_clearance(p: np.ndarray, radius: float, obstacle: Obstacle) -> tuple[f
     """Signed clearance of a sphere from an obstacle (< 0: overlap) and the separating normal."""
     if obstacle.corners is None:
         return float(p[1] - radius), np.array([0.0, 1.0])
-    gaps, normals = point_clearances(p[None], np.array([radius]), obstacle.corners[None])
-    return float(gaps[0, 0]), normals[0, 0]
+    gap, normal = point_clearances(p, np.asarray(radius), obstacle.corners)
+    return float(gap), normal
 
 
 def point_clearances(
     points: np.ndarray, radii: np.ndarray, rectangles: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`point_clearance` of many spheres (centres (N, 2), radii (N,)) against many
-    rectangles (corners (m, 4, 2)) at once: gaps (N, m) and normals (N, m, 2)."""
-    centre = rectangles.mean(axis=1)
-    u = rectangles[:, 1] - rectangles[:, 0]
-    v = rectangles[:, 3] - rectangles[:, 0]
-    half = np.stack([np.linalg.norm(u, axis=1), np.linalg.norm(v, axis=1)], axis=1) / 2
-    axes = np.stack([u / (2 * half[:, :1]), v / (2 * half[:, 1:])], axis=1)  # (m, 2, 2)
-    d = points[:, None, :] - centre[None]  # (N, m, 2)
-    local = np.einsum("nmj,mkj->nmk", d, axes)
-    q = np.abs(local) - half[None]
+    """:func:`point_clearance` of spheres (centres (..., 2), radii (...)) against rectangles
+    (corners (..., 4, 2)), batch shapes broadcast against each other (e.g. (N, 1) against (1, M)
+    for all pairs, or (N,) against (N,) for one rectangle per sphere): gaps (...) and normals
+    (..., 2)."""
+    centre = rectangles.mean(axis=-2)
+    u = rectangles[..., 1, :] - rectangles[..., 0, :]
+    v = rectangles[..., 3, :] - rectangles[..., 0, :]
+    half = np.stack([np.linalg.norm(u, axis=-1), np.linalg.norm(v, axis=-1)], axis=-1) / 2
+    axes = np.stack([u / (2 * half[..., :1]), v / (2 * half[..., 1:])], axis=-2)  # (..., 2, 2)
+    d = points - centre
+    local = np.einsum("...j,...kj->...k", d, axes)
+    q = np.abs(local) - half
     sign = np.where(local >= 0, 1.0, -1.0)
     out = np.maximum(q, 0.0)
-    outside = np.linalg.norm(out, axis=2)
+    outside = np.linalg.norm(out, axis=-1)
     is_out = outside > 0
     ln = sign * out / np.where(is_out, outside, 1.0)[..., None]
-    k = np.argmax(q, axis=2)
-    inside_dir = np.where(np.arange(2)[None, None] == k[..., None], sign, 0.0)
+    k = np.argmax(q, axis=-1)
+    inside_dir = np.where(np.arange(2) == k[..., None], sign, 0.0)
     ln = np.where(is_out[..., None], ln, inside_dir)
-    dist = np.where(is_out, outside, q.max(axis=2))
-    normals = np.einsum("nmk,mkj->nmj", ln, axes)
-    return dist - radii[:, None], normals
+    dist = np.where(is_out, outside, q.max(axis=-1))
+    normals = np.einsum("...k,...kj->...j", ln, axes)
+    return dist - radii, normals
 
 
 def polygon_clearance(corners: np.ndarray, obstacle: Obstacle) -> tuple[float, np.ndarray]:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cogmodel.geometry.collision import Obstacle, point_clearance
+from cogmodel.geometry.collision import point_clearances
 from cogmodel.geometry.frames import compose, hand_goal, local_point, relative, wrap
 from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.robot import robot
@@ -89,13 +89,15 @@ def probes(hand: Pose) -> tuple[tuple[np.ndarray, float], ...]:
 
 def hand_blocker(hand: Pose, blocks: Iterable[Block], clearance: float) -> str | None:
     """The first block (or ``table``) that the hand's palm or wrist comes closer to than allowed."""
-    obstacles = [Obstacle(b.name, b.corners()) for b in blocks]
+    blocks = list(blocks)
+    rects = np.array([b.corners() for b in blocks]).reshape(-1, 4, 2)
     for centre, radius in probes(hand):
         if centre[1] - radius < clearance:
             return TABLE
-        for ob in obstacles:
-            if point_clearance(centre, radius, ob)[0] < clearance:
-                return ob.name
+        gaps = point_clearances(centre, np.asarray(radius), rects)[0]
+        hits = np.flatnonzero(gaps < clearance)
+        if len(hits):
+            return blocks[hits[0]].name
     return None
 
 

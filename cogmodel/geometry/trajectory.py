@@ -456,10 +456,12 @@ class _Iterate:
         self.probe_gaps, self.probe_normals, self.held_gaps, self.held_normals = [], [], [], []
         for path in self.arms:
             if m:
-                pts = path.probes[..., [0, 2]].reshape(-1, 2)
-                gaps, normals = point_clearances(pts, np.tile(radii, len(Q)), self.rects)
-                self.probe_gaps.append(gaps.reshape(len(Q), 2, m))
-                self.probe_normals.append(normals.reshape(len(Q), 2, m, 2))
+                # (T+1, 2 probes, m obstacles)
+                gaps, normals = point_clearances(
+                    path.probes[:, :, None][..., [0, 2]], radii[:, None], self.rects
+                )
+                self.probe_gaps.append(gaps)
+                self.probe_normals.append(normals)
             hg, hn = [], []
             for corners in path.corners:
                 if m:
@@ -497,10 +499,7 @@ class _Iterate:
         centres = self.arms[a].probes[:, i][:, [0, 2]]
         rects = self.arms[b].corners[j]
         radius = _probe_offsets()[i][1]
-        # One probe against one rectangle per step: the diagonal of the all-pairs clearances.
-        gaps, normals = point_clearances(centres, np.full(len(centres), radius), rects)
-        steps = np.arange(len(centres))
-        gap, normal = gaps[steps, steps], normals[steps, steps]
+        gap, normal = point_clearances(centres, np.full(len(centres), radius), rects)
         return gap, normal, centres - normal * (gap + radius)[:, None]
 
 
@@ -894,9 +893,10 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
     (the one that needs the smaller rise first), or side by side (moved apart by half the
     overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
-    a tower at once, by more than ``_SWAP_MARGIN``) try side by side first; loads that swap their
-    left-right order, one above the other, and so do other loads whose planned guess ``collides()`` (takes a hand
-    into the other hand's load); else the via points as planned come first."""
+    a tower at once; a swap is one by more than ``_SWAP_MARGIN``) try side by side first; loads
+    that swap their left-right order, one above the other, and so do other loads whose planned
+    guess ``collides()`` (takes a hand into the other hand's load); else the via points as
+    planned come first."""
     if len(plans) != 2 or not all(am.held for am in spec.arms):
         return [plans]
     rob = robot()
