@@ -26,6 +26,9 @@ ROTATION_TOLERANCE = 1e-3
 _MAX_ITERATIONS = 60
 _STALL_WINDOW = 10
 _DAMPING = 0.02
+_DAMPING_MATRIX = _DAMPING**2 * np.eye(6)
+#: Orientation weighted less (0.1 m per rad) than position, so that position converges first.
+_WEIGHTS = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -40,11 +43,13 @@ class IKResult:
 
 def rotation_error(goal: np.ndarray, current: np.ndarray) -> np.ndarray:
     """Axis-angle vector (world frame) that rotates ``current`` onto ``goal``."""
+    # Scalar maths on Python floats: this runs in every IK iteration, where numpy's per-call
+    # overhead on 3 x 3 matrices costs more than the arithmetic.
     r = goal @ current.T
-    cos = np.clip((np.trace(r) - 1.0) / 2.0, -1.0, 1.0)
-    angle = float(np.arccos(cos))
-    axis = np.array([r[2, 1] - r[1, 2], r[0, 2] - r[2, 0], r[1, 0] - r[0, 1]])
-    sin = np.sin(angle)
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r.tolist()
+    angle = math.acos(min(1.0, max(-1.0, (r00 + r11 + r22 - 1.0) / 2.0)))
+    axis = np.array([r21 - r12, r02 - r20, r10 - r01])
+    sin = math.sin(angle)
     if sin > 1e-6:
         return axis * (angle / (2.0 * sin))
     if angle < 1e-3:
@@ -61,11 +66,8 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
     dofs = rob.arm_dofs(arm)
     lo, hi = rob.lower[dofs], rob.upper[dofs]
     q = rob.home()
-    q[dofs] = np.clip(seed, lo, hi)
+    q[dofs] = np.minimum(np.maximum(seed, lo), hi)
     ep = er = np.inf
-    # Weight orientation less (0.1 m per rad) so that position converges first.
-    w = np.array([0.1, 0.1, 0.1, 1.0, 1.0, 1.0])
-    damping = _DAMPING**2 * np.eye(6)
     history: list[float] = []
     for _ in range(_MAX_ITERATIONS):
         p, rot, ja, jl = rob.kinematics(q, arm)
@@ -77,12 +79,12 @@ def _solve(arm: str, position: np.ndarray, rotation: np.ndarray, seed: np.ndarra
         history.append(ep + 0.1 * er)
         if len(history) > _STALL_WINDOW and history[-1] > 0.9 * history[-1 - _STALL_WINDOW]:
             break
-        jw, ew = np.vstack([ja, jl]) * w[:, None], e * w
-        dq = jw.T @ np.linalg.solve(jw @ jw.T + damping, ew)
-        step = float(np.max(np.abs(dq)))
+        jw, ew = np.concatenate([ja, jl]) * _WEIGHTS[:, None], e * _WEIGHTS
+        dq = jw.T @ np.linalg.solve(jw @ jw.T + _DAMPING_MATRIX, ew)
+        step = float(np.abs(dq).max())
         if step > 0.4:
             dq *= 0.4 / step
-        q[dofs] = np.clip(q[dofs] + dq, lo, hi)
+        q[dofs] = np.minimum(np.maximum(q[dofs] + dq, lo), hi)
     return IKResult(
         tuple(float(v) for v in q[dofs]),
         ep < POSITION_TOLERANCE and er < ROTATION_TOLERANCE,
