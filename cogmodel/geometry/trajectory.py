@@ -27,8 +27,7 @@ loaded hand's tilt beyond half the allowed one too, under a trust region that a 
 (the elastic objective at the true kinematics) controls, as in TrajOpt: a step that achieves
 less than a tenth of its predicted decrease is not taken and the region halves; one that
 achieves three quarters of it widens the region. A guess whose worst error (a violation or the
-end-effector's) stalls, falling by less than a fifth in two iterations (a step not taken
-counts, leaving it as it was), is left for the next.
+end-effector's) stalls, falling by less than a fifth in two steps taken, is left for the next.
 
 Each QP solution gets a second-order correction (``_restore``): Gauss-Newton steps put the
 waypoints and the end back on their targets, spread over the path with least squared
@@ -1039,21 +1038,12 @@ def _merit(prog: _Program, qa: np.ndarray, rows: tuple) -> float:
 #: Trust-region control of the elastic phase: a step is taken if it achieves at least
 #: ``_ACCEPT`` of the decrease of the merit that its program predicted (else the region shrinks
 #: by ``_SHRINK`` and the program is solved again); one achieving ``_EXPAND`` of it grows the
-#: region by ``_GROW``, up to the settings' trust region. A guess stalls (see ``_stalled``) when
-#: its worst error after ``_STALL`` iterations (a step not taken leaves it as it was) is more
-#: than ``_STALL_RATIO`` of what it was.
+#: region by ``_GROW``, up to the settings' trust region. A guess stalls (see ``_scp``) when its
+#: worst error after ``_STALL`` steps taken is more than ``_STALL_RATIO`` of what it was.
 _ACCEPT, _EXPAND = 0.1, 0.75
 _SHRINK, _GROW = 0.5, 1.5
 _SMALLEST_REGION = 0.01  # rad
 _STALL, _STALL_RATIO = 2, 0.8
-
-
-def _stalled(history: list[float], worst: float) -> bool:
-    """Record an elastic iteration's worst error (a violation or the end-effector's); whether
-    the guess is stuck in a local minimum (a palm held inside a block, say), to be left for the
-    next one: that error fell by less than ``1 - _STALL_RATIO`` in ``_STALL`` iterations."""
-    history.append(worst)
-    return len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]
 
 
 def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations: int):
@@ -1064,11 +1054,11 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
     goes on with the elastic program under a trust region controlled by the merit (TrajOpt's
     scheme): a step that fails to decrease the true merit is not taken."""
     st = spec.settings
-    reason, worst_error = "not converged", ""  # what the last iterate taken still gets wrong
+    reason = "not converged"
     it = _Iterate(spec, Qfull, obstacles)
     rows = _linearise(spec, prog, it, skips, pairs, cross)
     elastic, merit, region = False, 0.0, st.trust_region
-    history: list[float] = []  # worst errors after each elastic iteration
+    history: list[float] = []  # worst errors after the elastic steps taken
     for iteration in range(1, max_iterations + 1):
         qbar = Qfull[:, dofs]
         status = "infeasible"
@@ -1100,14 +1090,8 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
             trial_merit = _merit(prog, trial[:, dofs], trial_rows)
             if merit - trial_merit < _ACCEPT * predicted:
                 region *= _SHRINK
+                reason = f"not converged: no step decreases the merit after {iteration} iterations"
                 if region < _SMALLEST_REGION:
-                    reason = (
-                        f"not converged: no step decreases the merit after {iteration} iterations"
-                    )
-                    break
-                # A step not taken counts towards a stall: the worst error stays where it was.
-                if history and _stalled(history, history[-1]):
-                    reason = f"not converged: {worst_error} (stalled after {iteration} iterations)"
                     break
                 continue
             if merit - trial_merit > _EXPAND * predicted:
@@ -1118,11 +1102,18 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
         viol, what = _violations(spec, it, obstacles, skips, pairs, cross)
         if err < st.tolerance and viol < st.tolerance:
             return True, "", Qfull, iteration
-        worst_error = f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
-        reason = f"not converged after {iteration} iterations: {worst_error}"
-        if elastic and _stalled(history, max(err, viol)):
-            reason = f"not converged: {worst_error} (stalled after {iteration} iterations)"
-            break
+        reason = f"not converged after {iteration} iterations: " + (
+            f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
+        )
+        if elastic:
+            # A guess stuck in a local minimum (a palm held inside a block, say) is left for
+            # the next one: its worst error (a violation or the end-effector's) fell by less
+            # than a fifth in _STALL steps.
+            worst = max(err, viol)
+            history.append(worst)
+            if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
+                reason += f" (stalled after {iteration} iterations)"
+                break
         rows = _linearise(spec, prog, it, skips, pairs, cross, trial_rows)
     return False, reason, Qfull, iteration
 
