@@ -82,11 +82,15 @@ _TILT_FREE = 0.5  # share of the allowed tilt that the elastic program leaves un
 #: dense Parameters (Jacobian rows) leave explicit zeros in the constraint matrix (other arm's
 #: columns, void collision rows: most of its entries); Clarabel drops them before factorising,
 #: which halves its time. (A solver built anew each solve, so no data update is needed.)
+#: Iterative refinement of each KKT solve is off: it cost a quarter of Clarabel's time, and on
+#: problem 30's programs it changed no status and no optimum in its first five digits; over
+#: all 623 plans the same 566 survive without it and the same 22 are dropped by geometry.
 _CLARABEL_SETTINGS = {
     "tol_gap_abs": 1e-6,
     "tol_gap_rel": 1e-6,
     "tol_feas": 1e-6,
     "input_sparse_dropzeros": True,
+    "iterative_refinement_enable": False,
 }
 
 
