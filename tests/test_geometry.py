@@ -466,3 +466,34 @@ def test_keyframes_that_put_a_palm_inside_the_other_hands_load_are_infeasible():
     assert not motion_.feasible
     assert motion_.failed_at == 2
     assert "palm is" in motion_.reason and "inside block Y, held by handL" in motion_.reason
+
+
+def test_loads_at_one_height_do_not_swap_their_vertical_order():
+    """Problem 31 lifts R and Y from the table (same height, their offset only the previous
+    segment's numerical noise) into a tower: that is no vertical swap, whatever the noise's
+    sign; a tower whose two blocks trade places is one."""
+    from cogmodel.geometry.trajectory import _order_reversed
+
+    for noise in (1e-7, -1e-7):
+        assert not _order_reversed(np.array([-0.158, noise]), np.array([-0.002, -0.075]), 1)
+    assert _order_reversed(np.array([0.0, 0.1]), np.array([0.004, -0.1]), 1)
+    assert not _order_reversed(np.array([0.0, 0.1]), np.array([0.004, -0.1]), 0)
+
+
+def test_sphere_clearances_broadcast_one_rectangle_per_sphere_or_all_pairs():
+    """The paired form (one rectangle per sphere) is the diagonal of the all-pairs form, and a
+    sphere inside a rectangle has a negative clearance towards the nearest face."""
+    from cogmodel.geometry.collision import point_clearances
+
+    rng = np.random.default_rng(0)
+    centres = rng.uniform(-0.1, 0.1, (5, 2))
+    poses = zip(rng.uniform(-0.1, 0.1, (5, 2)), rng.uniform(-1.5, 1.5, 5), strict=True)
+    rects = np.array([Block("B", "blue", Pose(*c, a)).corners() for c, a in poses])
+    radii = np.full(5, 0.01)
+    paired, paired_n = point_clearances(centres, radii, rects)
+    every, every_n = point_clearances(centres[:, None], radii[:, None], rects[None])
+    np.testing.assert_allclose(paired, np.diag(every))
+    np.testing.assert_allclose(paired_n, every_n[np.arange(5), np.arange(5)])
+    upright = Block("B", "blue", Pose(0.0, 0.0, 0.0)).corners()  # 5 cm wide, 10 cm tall
+    inside, normal = point_clearances(np.array([0.015, 0.0]), np.asarray(0.0), upright)
+    assert inside == pytest.approx(-0.01) and normal == pytest.approx([1.0, 0.0])

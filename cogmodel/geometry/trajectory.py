@@ -891,6 +891,15 @@ def _body_extent(am: ArmMotion, hand: Pose) -> np.ndarray:
     return np.stack([pts.min(axis=0), pts.max(axis=0)])
 
 
+def _order_reversed(before: np.ndarray, after: np.ndarray, axis: int) -> bool:
+    """Whether two loads' order along x (``axis`` 0) or z (1) is reversed by the move: the offset
+    of their centres (``before``, ``after``) changes sign, by more than ``_SWAP_MARGIN`` on
+    either side."""
+    return bool(
+        before[axis] * after[axis] < 0 and min(abs(before[axis]), abs(after[axis])) > _SWAP_MARGIN
+    )
+
+
 def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool]) -> list[list]:
     """Via points of the guesses, in the order tried: as planned, and for two loaded hands
     the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
@@ -930,17 +939,10 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     before = centre(am0, start0) - centre(am1, start1)
     after = centre(am0, am0.goal_hand) - centre(am1, am1.goal_hand)
 
-    def swapped(axis: int) -> bool:
-        """Whether the loads' order along x (0) or z (1) is clearly reversed by the move."""
-        return (
-            before[axis] * after[axis] < 0
-            and min(abs(before[axis]), abs(after[axis])) > _SWAP_MARGIN
-        )
-
     planned = [(0.0, (via0, via1))]
-    if swapped(1):
+    if _order_reversed(before, after, axis=1):
         order = aside + planned + over
-    elif swapped(0) or collides():
+    elif _order_reversed(before, after, axis=0) or collides():
         order = over + planned + aside
     else:
         order = planned + over + aside
