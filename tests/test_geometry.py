@@ -497,3 +497,29 @@ def test_sphere_clearances_broadcast_one_rectangle_per_sphere_or_all_pairs():
     upright = Block("B", "blue", Pose(0.0, 0.0, 0.0)).corners()  # 5 cm wide, 10 cm tall
     inside, normal = point_clearances(np.array([0.015, 0.0]), np.asarray(0.0), upright)
     assert inside == pytest.approx(-0.01) and normal == pytest.approx([1.0, 0.0])
+
+
+def test_fingertips_stay_above_the_table():
+    """Problem 26: at t=5 the left hand, empty, swings from R (just fixed on the table) to Y; its
+    joint path took the fingertips 8 mm into the table before they had a table row. No step
+    puts them below the table top now."""
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(26)
+    y_with_b = Move("grasp", "Y", "handR", carried=("B",))
+    plan = plan_of(
+        problem,
+        [
+            [g("B", "handL")],
+            [place("B", "Y", "handL")],
+            [g("R", "handL"), y_with_b],
+            [fix("R", "table", "handL"), Move("place", "Y", "handR", "R", carried=("B",))],
+            [g("Y", "handL"), g("B", "handR")],
+            [fix("Y", "R", "handL"), fix("B", "Y", "handR")],
+        ],
+    )
+    motion = execute(plan, problem)
+    assert motion.feasible, motion.reason
+    rob = robot()
+    tips = [rob.hand_pose(q, arm)[0][2] for q in motion.trajectory for arm in ARMS]
+    assert min(tips) > -1e-3

@@ -12,7 +12,9 @@ iteration solves a quadratic program around the previous trajectory:
   the grasp direction) ``k`` steps from either end;
 * linearised half-spaces keeping the palm and wrist spheres (``clearance`` away), and every
   corner of each held block (``tolerance`` away, so that linearisation errors stay within it),
-  out of the blocks on the table and above the table; blocks a held block touches at the start
+  out of the blocks on the table and above the table, and the fingertips above the table (they
+  close on a block's front and back faces, so they pass in front of and behind the blocks in
+  the image plane and cannot touch them); blocks a held block touches at the start
   (or end) are exempt for the first (last) ``k`` steps, when it lifts off (sets down);
 * when both hands move: the two palms at least ``separation`` apart, the blocks they hold apart,
   and each palm and wrist out of the blocks the other hand holds (``clearance`` away), each row
@@ -277,9 +279,9 @@ def _program(n_arms: int, rows: int, depart, arrive, settings: TrajectorySetting
 
 
 def _rows_per_arm(n_held: int) -> int:
-    # palm and wrist: _NEAREST obstacle rows + 1 table row each; each held block: 4 corners
-    # against _NEAREST obstacles and the table.
-    return 2 * (_NEAREST + 1) + 4 * n_held * (_NEAREST + 1)
+    # palm and wrist: _NEAREST obstacle rows + 1 table row each; the fingertips: a table row;
+    # each held block: 4 corners against _NEAREST obstacles and the table.
+    return 2 * (_NEAREST + 1) + 1 + 4 * n_held * (_NEAREST + 1)
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -574,6 +576,12 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
             G[:, r, sl] = j2[:, 1]
             h[:, r] = radius + st.clearance - c_z + np.einsum("tc,tc->t", j2[:, 1], qa)
             r += 1
+        # The fingertips (at the grasp centre, either side of the image plane, so they pass the
+        # blocks in front and behind) stay above the table top: z + J_z dq >= 0.
+        tips_z = path.jl[ts, 2]
+        G[:, r, sl] = tips_z
+        h[:, r] = -path.p[ts, 2] + np.einsum("tc,tc->t", tips_z, qa)
+        r += 1
         for b, (corners, cj) in enumerate(zip(path.corners, path.corner_j, strict=True)):
             corners, cj = corners[ts], cj[ts]
             skip = skips[a][b][ts]
@@ -734,6 +742,8 @@ def _violations(spec, it: _Iterate, obstacles, skips, pairs, cross) -> tuple[flo
                 gaps = it.probe_gaps[a][ts, i]
                 t, j = np.unravel_index(np.argmin(gaps), gaps.shape)
                 found.append((-float(gaps[t, j]), f"{label} hits {names[j]}"))
+        tips = float(np.max(-path.p[ts, 2]))
+        found.append((tips, f"{am.arm} fingertips hit the table"))
         for b, (block, _) in enumerate(am.held):
             skip = skips[a][b][ts]
             table = path.corners[b][ts, :, 1].min(axis=1)
