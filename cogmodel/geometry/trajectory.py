@@ -948,7 +948,6 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     start0, start1 = (planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms)
     before = centre(am0, start0) - centre(am1, start1)
     after = centre(am0, am0.goal_hand) - centre(am1, am1.goal_hand)
-
     planned = [(0.0, (via0, via1))]
     if _order_reversed(before, after, axis=1):
         order = aside + planned + over
