@@ -43,7 +43,7 @@ other, one above the other or side by side (see ``_passing_options``); a guess w
 may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
 guesses of a segment share twice one guess's iterations, and only when every guess tried fails
 is the segment infeasible, with the first guess's reason. Programs are built once per
-structure (number of moving arms, held blocks, waypoints) with cvxpy Parameters and re-solved;
+structure (moving arms, held blocks, obstacles, waypoints) with cvxpy Parameters and re-solved;
 whole segments are cached by their (hashable) inputs, with their effort and work.
 """
 
@@ -73,6 +73,9 @@ from cogmodel.scene import Block, Pose
 
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
+#: Bound of a void collision row (G = 0 >= h): beyond Clarabel's infinite bound (1e20), so that
+#: its presolve drops the row instead of carrying it through every interior-point iteration.
+_VOID = -1e21
 _PLANAR_WEIGHT = 1.0
 #: Price per metre of a violated collision row in the elastic program: far above what a
 #: millimetre of clearance is worth to the smoothness cost, so that it only violates a row it
@@ -278,10 +281,14 @@ def _program(n_arms: int, rows: int, depart, arrive, settings: TrajectorySetting
     return _Program(n_arms, rows, depart, arrive, settings)
 
 
-def _rows_per_arm(n_held: int) -> int:
-    # palm and wrist: _NEAREST obstacle rows + 1 table row each; the fingertips: a table row;
-    # each held block: 4 corners against _NEAREST obstacles and the table.
-    return 2 * (_NEAREST + 1) + 1 + 4 * n_held * (_NEAREST + 1)
+def _rows_per_arm(n_held: int, n_obstacles: int) -> int:
+    """Collision rows per step of one moving arm: the palm and wrist each against the nearest
+    obstacles (at most ``_NEAREST``) and the table; the fingertips against the table; each
+    held block's 4 corners against the nearest obstacles and the table. Only obstacles that
+    exist get rows: two loaded hands leave one block on the table, so rows for a second would
+    always be void (a quarter of that program's rows)."""
+    nearest = min(n_obstacles, _NEAREST)
+    return 2 * (nearest + 1) + 1 + 4 * n_held * (nearest + 1)
 
 
 def _skew(r: np.ndarray) -> np.ndarray:
@@ -536,7 +543,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
     ts = np.arange(1, T)
     nt = len(ts)
     G = np.zeros((nt, rows, n))
-    h = np.full((nt, rows), -1.0)
+    h = np.full((nt, rows), _VOID)
     P = np.zeros((nt, 2 * n_arms, n))
     pv = np.zeros((nt, 2 * n_arms))
     m = len(it.rects)
@@ -546,7 +553,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
         """Fill row r: normal . (J dq) >= margin - gap, where active (else a void row)."""
         nj = np.einsum("ti,tic->tc", normal, jac)
         G[:, r, sl] = np.where(active[:, None], nj, 0.0)
-        h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), -1.0)
+        h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), _VOID)
 
     for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
         sl = slice(6 * a, 6 * a + 6)
@@ -570,7 +577,6 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
                         gap < _ACTIVATION,
                     )
                     r += 1
-            r += max(0, _NEAREST - m)
             # Above the table: z - J_z dq >= radius + clearance.
             c_z = path.probes[ts, i, 2]
             G[:, r, sl] = j2[:, 1]
@@ -588,10 +594,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
             gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
             normals = it.held_normals[a][b][ts]
             order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
-            for slot in range(_NEAREST):
-                if slot >= order.shape[1]:
-                    r += 4
-                    continue
+            for slot in range(order.shape[1]):
                 ob = order[:, slot]
                 gap = gaps[np.arange(nt), ob]
                 normal = normals[np.arange(nt), ob]
@@ -650,7 +653,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
                     + np.einsum("tc,tc->t", na, q0)
                     - np.einsum("tc,tc->t", nb, q1)
                 )
-                h[:, r] = np.where(active, value, -1.0)
+                h[:, r] = np.where(active, value, _VOID)
                 r += 1
     # A palm or wrist stays out of the block the other moving hand holds: the probe and the
     # block's point nearest it, each linearised in its own arm's joints.
@@ -671,7 +674,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
             + np.einsum("tc,tc->t", na, pa.qa[ts])
             - np.einsum("tc,tc->t", nb, pb.qa[ts])
         )
-        h[:, r] = np.where(active, value, -1.0)
+        h[:, r] = np.where(active, value, _VOID)
         r += 1
     # Palm separation: between the two moving palms, or from the idle one.
     palm = [
@@ -691,7 +694,7 @@ def _assemble(spec, it: _Iterate, skips, pairs, cross, rows):
         n1 = np.einsum("ti,tic->tc", nrm, j1)
         G[:, r, o1 : o1 + 6] = np.where(active[:, None], -n1, 0.0)
         value = value - np.einsum("tc,tc->t", n1, q1)
-    h[:, r] = np.where(active, value, -1.0)
+    h[:, r] = np.where(active, value, _VOID)
     r += 1
     assert r == rows, (r, rows)
     return G, h, P, pv
@@ -977,7 +980,12 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     if overlap:
         Q = np.tile(np.array(spec.q_start), (st.steps + 1, 1))
         return _segment(spec, Q, False, overlap, 0, time.perf_counter() - t0)
-    rows = sum(_rows_per_arm(len(am.held)) for am in spec.arms) + 4 * len(pairs) + len(cross) + 1
+    rows = (
+        sum(_rows_per_arm(len(am.held), len(obstacles)) for am in spec.arms)
+        + 4 * len(pairs)
+        + len(cross)
+        + 1
+    )
     prog = _program(
         len(spec.arms),
         rows,
