@@ -342,9 +342,9 @@ def test_a_segment_off_only_by_its_linearised_waypoints_converges_with_one_progr
     assert out.segment.iterations == 1
 
 
-def _guess_ranges(monkeypatch, problem, plan, names, axis):
-    """(low, high) along x (axis 0) or z (axis 1) of the named held blocks at the via step of
-    the initial guess of the plan's second timestamp (its segment recorded as it is solved)."""
+def _first_guess(monkeypatch, problem, plan):
+    """The segment of the plan's second timestamp (recorded as it is solved) and its first
+    initial guess."""
     from cogmodel.geometry import motion, trajectory
 
     specs = []
@@ -360,7 +360,15 @@ def _guess_ranges(monkeypatch, problem, plan, names, axis):
     spec = specs[0]
     obstacles = [trajectory.Obstacle(b.name, b.corners()) for b in spec.obstacles]
     windows = trajectory._pair_windows(spec), trajectory._cross_windows(spec)[0]
-    guess = next(trajectory._guesses(spec, obstacles, *windows))
+    return spec, next(trajectory._guesses(spec, obstacles, *windows))
+
+
+def _guess_ranges(monkeypatch, problem, plan, names, axis):
+    """(low, high) along x (axis 0) or z (axis 1) of the named held blocks at the via step of
+    the initial guess of the plan's second timestamp."""
+    from cogmodel.geometry import trajectory
+
+    spec, guess = _first_guess(monkeypatch, problem, plan)
     via = spec.settings.steps // 2
     out = []
     for am in spec.arms:
@@ -392,6 +400,31 @@ def test_two_hands_swapping_two_blocks_on_the_table_lift_one_over_the_other(monk
     (r_lo, r_hi), (y_lo, y_hi) = _guess_ranges(monkeypatch, problem, plan, ("R", "Y"), axis=1)
     assert r_hi <= y_lo or y_hi <= r_lo  # the guess lifts one over the other
     assert execute(plan, problem).feasible
+
+
+def test_of_two_loads_one_above_the_other_the_upper_one_passes_over_first(monkeypatch):
+    """Problem 1, t=2: R and Y leave the table at once, R to another place on it, Y onto B. The
+    planned guess collides, so one load passes over the other: Y, which ends above R, rather
+    than R, which needs the smaller rise but would then have to come down past Y."""
+    from cogmodel.geometry import trajectory
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(1)
+    first = [g("R", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("R", "table", "handL"), place("Y", "B", "handR")]])
+    options = []
+    passing = trajectory._passing_options
+
+    def recording(*args):
+        options[:] = passing(*args)
+        return options
+
+    monkeypatch.setattr(trajectory, "_passing_options", recording)
+    spec, _ = _first_guess(monkeypatch, problem, plan)
+    assert [am.arm for am in spec.arms] == ["handL", "handR"]
+    (_, left), (_, right) = options[0]
+    (_, planned_left), (_, planned_right) = options[2]  # over, over, as planned, aside...
+    assert right.z > planned_right.z + 0.05 and left == planned_left
 
 
 def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):

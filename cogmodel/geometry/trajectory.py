@@ -917,7 +917,8 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     """Via points of the guesses, in the order tried: as planned, and for two loaded hands
     the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
-    (the one that needs the smaller rise first), or side by side (moved apart by half the
+    (the load above the other at the start, or else at the end, first; then the one that
+    needs the smaller rise), or side by side (moved apart by half the
     overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
     a tower at once; a swap is one by more than ``_SWAP_MARGIN``) try side by side first; loads
     that swap their left-right order, one above the other, and so do other loads whose planned
@@ -933,10 +934,6 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     over1 = body0[1, 1] - body1[0, 1] + _PASSING_GAP
     right = body1[1, 0] - body0[0, 0] + _PASSING_GAP  # shift of body 0 right of body 1
     left = body0[1, 0] - body1[0, 0] + _PASSING_GAP
-    over = sorted(
-        [(over0, (shifted(via0, 0.0, over0), via1)), (over1, (via0, shifted(via1, 0.0, over1)))],
-        key=lambda o: o[0],
-    )
     aside = sorted(
         [
             (right, (shifted(via0, right / 2, 0.0), shifted(via1, -right / 2, 0.0))),
@@ -951,6 +948,17 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     start0, start1 = (planar_hand(*rob.hand_pose(q, am.arm)) for am in spec.arms)
     before = centre(am0, start0) - centre(am1, start1)
     after = centre(am0, am0.goal_hand) - centre(am1, am1.goal_hand)
+    # Load 0 above load 1 (+1), below (-1), or neither, by more than _SWAP_MARGIN: at the start,
+    # else at the end. The load already above goes over first (the other would have to climb
+    # past it and come back); then the smaller rise.
+    above = next((float(np.sign(d[1])) for d in (before, after) if abs(d[1]) > _SWAP_MARGIN), 0.0)
+    over = sorted(
+        [
+            ((above < 0, over0), (shifted(via0, 0.0, over0), via1)),
+            ((above > 0, over1), (via0, shifted(via1, 0.0, over1))),
+        ],
+        key=lambda o: o[0],
+    )
     planned = [(0.0, (via0, via1))]
     if _order_reversed(before, after, axis=1):
         order = aside + planned + over
