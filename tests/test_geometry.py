@@ -342,6 +342,40 @@ def test_a_segment_off_only_by_its_linearised_waypoints_converges_with_one_progr
     assert out.segment.iterations == 1
 
 
+def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
+    """``_Program.solve`` hands cvxpy's canonical form to Clarabel and reads the joints back
+    itself: the same joints and optimum as cvxpy's ``Problem.solve``, for a feasible hard
+    program and for an elastic one (problem 17's tower swap needs both)."""
+    import cvxpy as cp
+
+    from cogmodel.geometry import trajectory
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(17)
+    first = [g("B", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
+    trajectory.solve_segment.cache_clear()
+    checked = set()
+    solve = trajectory._Program.solve
+
+    def checking(self, elastic: bool = False) -> str:
+        status = solve(self, elastic)
+        if status == "optimal" and elastic not in checked:
+            problem = self.elastic if elastic else self.problem
+            settings = {**trajectory._CLARABEL_SETTINGS, "input_sparse_dropzeros": True}
+            problem.solve(solver=cp.CLARABEL, **settings)
+            assert problem.status == "optimal"
+            assert np.allclose(self.Q.value, self.solution, atol=1e-7)
+            # Clarabel's optimum; cvxpy reports its own evaluation (within the 1e-6 gap).
+            assert math.isclose(problem.value, self.objective, rel_tol=1e-5, abs_tol=1e-9)
+            checked.add(elastic)
+        return status
+
+    monkeypatch.setattr(trajectory._Program, "solve", checking)
+    assert execute(plan, problem).feasible
+    assert checked == {False, True}
+
+
 def _first_guess(monkeypatch, problem, plan):
     """The segment of the plan's second timestamp (recorded as it is solved) and its first
     initial guess."""

@@ -54,8 +54,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
+import clarabel
 import cvxpy as cp
 import numpy as np
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
+from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 from scipy import sparse
 
 from cogmodel.geometry.collision import (
@@ -85,8 +88,8 @@ _TILT_FREE = 0.5  # share of the allowed tilt that the elastic program leaves un
 #: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
 #: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations. The
 #: dense Parameters (Jacobian rows) leave explicit zeros in the constraint matrix (other arm's
-#: columns, void collision rows: most of its entries); Clarabel drops them before factorising,
-#: which halves its time. (A solver built anew each solve, so no data update is needed.)
+#: columns, void collision rows: half of its entries); they are dropped before Clarabel sees the
+#: matrix (see ``_Program.solve``), which halves its time.
 #: Iterative refinement of each KKT solve is off: it cost a quarter of Clarabel's time, and on
 #: problem 30's programs it changed no status and no optimum in its first five digits; over
 #: all 623 plans the same 566 survive without it and the same 22 are dropped by geometry.
@@ -94,7 +97,6 @@ _CLARABEL_SETTINGS = {
     "tol_gap_abs": 1e-6,
     "tol_gap_rel": 1e-6,
     "tol_feas": 1e-6,
-    "input_sparse_dropzeros": True,
     "iterative_refinement_enable": False,
 }
 
@@ -266,14 +268,45 @@ class _Program:
         )
 
     def solve(self, elastic: bool = False) -> str:
+        """Solve at the current Parameter values; return cvxpy's name of the status ("optimal",
+        "infeasible", ...) and leave the joints (T+1, n) in ``solution`` and the optimum in
+        ``objective``.
+
+        cvxpy applies the Parameters to its cached canonical form (``get_problem_data``) and
+        Clarabel solves that: the joints and the optimum are all the SCP reads, so cvxpy's
+        mapping of every primal and dual value back onto its expressions (a sixth of the time
+        of a solve) is left out. A new Clarabel solver each time: a reused one keeps the
+        equilibration of its first data, which made results depend on the order plans were
+        solved in (reports must not).
+        """
         problem = self.elastic if elastic else self.problem
+        self.solution, self.objective = None, np.inf
+        data, _, inverse = problem.get_problem_data(cp.CLARABEL)
+        A = data[cp.settings.A]
+        A.eliminate_zeros()  # the dense Parameters' zeros (a fresh matrix each call)
+        settings = clarabel.DefaultSettings()
+        settings.verbose = False
+        for key, value in _CLARABEL_SETTINGS.items():
+            setattr(settings, key, value)
         try:
-            # No warm start: a reused Clarabel solver keeps internal state between solves, which
-            # made results depend on the order plans were solved in (reports must not).
-            problem.solve(solver=cp.CLARABEL, warm_start=False, **_CLARABEL_SETTINGS)
-        except cp.error.SolverError as exc:
+            result = clarabel.DefaultSolver(
+                sparse.triu(data[cp.settings.P]).tocsc(),
+                data[cp.settings.C],
+                A,
+                data[cp.settings.B],
+                dims_to_solver_cones(data[ConicSolver.DIMS]),
+                settings,
+            ).solve()
+        except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
             return f"solver error: {exc}"
-        return problem.status
+        status = CLARABEL.STATUS_MAP.get(str(result.status), cp.settings.SOLVER_ERROR)
+        if status == cp.settings.SOLVER_ERROR:
+            return f"solver error: Clarabel {result.status}"
+        if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+            col = data[cp.settings.PARAM_PROB].var_id_to_col[self.x.id]
+            self.solution = np.array(result.x[col : col + self.x.size]).reshape(self.Q.shape)
+            self.objective = result.obj_val + inverse[-1][cp.settings.OFFSET]
+        return status
 
 
 @cache
@@ -1111,12 +1144,12 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
             reason = f"trajectory program {status} at iteration {iteration}"
             break
         trial = Qfull.copy()
-        trial[:, dofs] = prog.Q.value
+        trial[:, dofs] = prog.solution
         trial = _restore(spec, trial, prog.limits, dofs)
         trial_it = _Iterate(spec, trial, obstacles)
         trial_rows = None
         if elastic:
-            predicted = merit - float(prog.elastic.value)
+            predicted = merit - prog.objective
             trial_rows = _assemble(spec, trial_it, skips, pairs, cross, prog.rows)
             trial_merit = _merit(prog, trial[:, dofs], trial_rows)
             if merit - trial_merit < _ACCEPT * predicted:
