@@ -343,12 +343,12 @@ def test_a_segment_off_only_by_its_linearised_waypoints_converges_with_one_progr
 
 
 def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
-    """``_Program.solve`` hands cvxpy's canonical form to Clarabel and reads the joints back
-    itself: the same joints and optimum as cvxpy's ``Problem.solve``, for a feasible hard
+    """``_Program.solve`` hands cvxpy's canonical form, reduced, to Clarabel and reads the joints
+    back itself: the same joints and optimum as cvxpy's ``Problem.solve``, for a feasible hard
     program and for an elastic one (problem 17's tower swap needs both)."""
     import cvxpy as cp
 
-    from cogmodel.geometry import trajectory
+    from cogmodel.geometry import qp, trajectory
     from cogmodel.scene import load_problems
 
     problem = load_problems().problem(17)
@@ -362,12 +362,14 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
         status = solve(self, elastic)
         if status == "optimal" and elastic not in checked:
             problem = self.elastic if elastic else self.problem
-            settings = {**trajectory._CLARABEL_SETTINGS, "input_sparse_dropzeros": True}
+            settings = {**qp.CLARABEL_SETTINGS, "input_sparse_dropzeros": True}
             problem.solve(solver=cp.CLARABEL, **settings)
             assert problem.status == "optimal"
-            assert np.allclose(self.Q.value, self.solution, atol=1e-7)
-            # Clarabel's optimum; cvxpy reports its own evaluation (within the 1e-6 gap).
-            assert math.isclose(problem.value, self.objective, rel_tol=1e-5, abs_tol=1e-9)
+            # Equal within the solver's 1e-6 gap: the reduced program's interior-point path
+            # differs, and a flat optimum leaves the joints free by up to ~1e-4 rad (well
+            # below the SCP's 1 mm); a misread column would be off by tenths of a radian.
+            assert np.allclose(self.Q.value, self.solution, atol=1e-3)
+            assert math.isclose(problem.value, self.objective, rel_tol=1e-5, abs_tol=1e-8)
             checked.add(elastic)
         return status
 

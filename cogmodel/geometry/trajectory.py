@@ -54,13 +54,11 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from functools import cache, lru_cache
 
-import clarabel
 import cvxpy as cp
 import numpy as np
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
-from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 from scipy import sparse
 
+from cogmodel.geometry import qp
 from cogmodel.geometry.collision import (
     TABLE_OBSTACLE,
     Obstacle,
@@ -76,29 +74,15 @@ from cogmodel.scene import Block, Pose
 
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
-#: Bound of a void collision row (G = 0 >= h): beyond Clarabel's infinite bound (1e20), so that
-#: its presolve drops the row instead of carrying it through every interior-point iteration.
-_VOID = -1e21
+#: Bound of a void collision row (0 >= -1, with its elastic slack: dropped before Clarabel sees
+#: the program, see :func:`cogmodel.geometry.qp.reduce`).
+_VOID = -1.0
 _PLANAR_WEIGHT = 1.0
 #: Price per metre of a violated collision row in the elastic program: far above what a
 #: millimetre of clearance is worth to the smoothness cost, so that it only violates a row it
 #: cannot meet within the trust region.
 _ELASTIC_PRICE = 1000.0
 _TILT_FREE = 0.5  # share of the allowed tilt that the elastic program leaves unpriced
-#: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
-#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations. The
-#: dense Parameters (Jacobian rows) leave explicit zeros in the constraint matrix (other arm's
-#: columns, void collision rows: half of its entries); they are dropped before Clarabel sees the
-#: matrix (see ``_Program.solve``), which halves its time.
-#: Iterative refinement of each KKT solve is off: it cost a quarter of Clarabel's time, and on
-#: problem 30's programs it changed no status and no optimum in its first five digits; over
-#: all 623 plans the same 566 survive without it and the same 22 are dropped by geometry.
-_CLARABEL_SETTINGS = {
-    "tol_gap_abs": 1e-6,
-    "tol_gap_rel": 1e-6,
-    "tol_feas": 1e-6,
-    "iterative_refinement_enable": False,
-}
 
 
 @dataclass(frozen=True)
@@ -268,45 +252,13 @@ class _Program:
         )
 
     def solve(self, elastic: bool = False) -> str:
-        """Solve at the current Parameter values; return cvxpy's name of the status ("optimal",
-        "infeasible", ...) and leave the joints (T+1, n) in ``solution`` and the optimum in
-        ``objective``.
-
-        cvxpy applies the Parameters to its cached canonical form (``get_problem_data``) and
-        Clarabel solves that: the joints and the optimum are all the SCP reads, so cvxpy's
-        mapping of every primal and dual value back onto its expressions (a sixth of the time
-        of a solve) is left out. A new Clarabel solver each time: a reused one keeps the
-        equilibration of its first data, which made results depend on the order plans were
-        solved in (reports must not).
-        """
-        problem = self.elastic if elastic else self.problem
-        self.solution, self.objective = None, np.inf
-        data, _, inverse = problem.get_problem_data(cp.CLARABEL)
-        A = data[cp.settings.A]
-        A.eliminate_zeros()  # the dense Parameters' zeros (a fresh matrix each call)
-        settings = clarabel.DefaultSettings()
-        settings.verbose = False
-        for key, value in _CLARABEL_SETTINGS.items():
-            setattr(settings, key, value)
-        try:
-            result = clarabel.DefaultSolver(
-                sparse.triu(data[cp.settings.P]).tocsc(),
-                data[cp.settings.C],
-                A,
-                data[cp.settings.B],
-                dims_to_solver_cones(data[ConicSolver.DIMS]),
-                settings,
-            ).solve()
-        except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
-            return f"solver error: {exc}"
-        status = CLARABEL.STATUS_MAP.get(str(result.status), cp.settings.SOLVER_ERROR)
-        if status == cp.settings.SOLVER_ERROR:
-            return f"solver error: Clarabel {result.status}"
-        if status in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
-            col = data[cp.settings.PARAM_PROB].var_id_to_col[self.x.id]
-            self.solution = np.array(result.x[col : col + self.x.size]).reshape(self.Q.shape)
-            self.objective = result.obj_val + inverse[-1][cp.settings.OFFSET]
-        return status
+        """Solve at the current Parameter values (see :mod:`cogmodel.geometry.qp`): the status
+        ("optimal", "infeasible", ...), with the joints (T+1, n) left in ``solution`` and the
+        optimum in ``objective``."""
+        out = qp.solve(self.elastic if elastic else self.problem, self.x)
+        self.solution = None if out.value is None else out.value.reshape(self.Q.shape)
+        self.objective = out.objective
+        return out.status
 
 
 @cache

@@ -1,0 +1,148 @@
+"""Solving a parametrised cvxpy QP with Clarabel: cvxpy's canonical form, reduced, solved anew.
+
+cvxpy applies the current Parameter values to the canonical form it built once
+(``Problem.get_problem_data``, DPP), and Clarabel solves that data directly. Two things are
+left out of the usual ``Problem.solve``:
+
+* cvxpy's mapping of every primal and dual value back onto its expressions (a sixth of the
+  time of a trajectory solve): the caller reads one variable's value;
+* the parts of the program that cannot matter (:func:`reduce`): explicit zeros (the dense
+  Parameters' Jacobian rows are half zeros), rows without coefficients, and variables that
+  only bound themselves (the elastic slack of a void collision row), which would otherwise
+  go through every interior-point iteration.
+
+A new Clarabel solver each time: a reused one keeps the equilibration of its first data, which
+made results depend on the order plans were solved in (reports must not).
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import clarabel
+import cvxpy as cp
+import numpy as np
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
+from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+from scipy import sparse
+
+#: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
+#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
+#: Iterative refinement of each KKT solve is off: it cost a quarter of Clarabel's time, and on
+#: problem 30's programs it changed no status and no optimum in its first five digits; over
+#: all 623 plans the same 566 survive without it and the same 22 are dropped by geometry.
+CLARABEL_SETTINGS = {
+    "tol_gap_abs": 1e-6,
+    "tol_gap_rel": 1e-6,
+    "tol_feas": 1e-6,
+    "iterative_refinement_enable": False,
+}
+
+
+@dataclass(frozen=True)
+class Reduced:
+    """A conic program ``min 1/2 x'Px + c'x  s.t.  Ax + s = b``, s in ``zero`` equalities then
+    ``nonneg`` inequalities, with the columns of the original it keeps (the others are 0)."""
+
+    P: sparse.csc_matrix
+    c: np.ndarray
+    A: sparse.csc_matrix
+    b: np.ndarray
+    zero: int
+    nonneg: int
+    columns: np.ndarray
+
+
+def reduce(
+    P: sparse.spmatrix, c: np.ndarray, A: sparse.spmatrix, b: np.ndarray, zero: int, nonneg: int
+) -> Reduced:
+    """Drop what cannot change the optimum of ``min 1/2 x'Px + c'x, Ax + s = b, s in
+    {0}^zero x R+^nonneg`` (any further rows, other cones, are kept as they are):
+
+    * a variable x_j that appears in no quadratic term, has c_j >= 0, and whose every row is
+      an inequality on x_j alone that x_j = 0 satisfies (b >= 0), one of them x_j >= 0: its
+      optimum is 0 whatever the other variables do;
+    * inequality rows left without coefficients and satisfied (b >= 0).
+    """
+    A = sparse.csc_matrix(A)
+    A.eliminate_zeros()
+    m, n = A.shape
+    rows = A.indices
+    cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    row_count = np.bincount(rows, minlength=m)
+    inequality = (rows >= zero) & (rows < zero + nonneg)
+    alone = inequality & (row_count[rows] == 1) & (b[rows] >= 0)
+    blocked = np.bincount(cols[~alone], minlength=n) > 0
+    bounded = np.bincount(cols[alone & (A.data < 0) & (b[rows] == 0)], minlength=n) > 0
+    P = sparse.csc_matrix(P)
+    quadratic = np.zeros(n, dtype=bool)
+    quadratic[P.indices[P.data != 0]] = True
+    quadratic[np.repeat(np.arange(n), np.diff(P.indptr))[P.data != 0]] = True
+    idle = bounded & ~blocked & ~quadratic & (c >= 0)
+    columns = np.flatnonzero(~idle)
+    A = A[:, columns]
+    index = np.arange(m)
+    empty = np.bincount(A.indices, minlength=m) == 0
+    dropped = empty & (index >= zero) & (index < zero + nonneg) & (b >= 0)
+    keep = np.flatnonzero(~dropped)
+    return Reduced(
+        P[columns][:, columns].tocsc(),
+        c[columns],
+        A[keep].tocsc(),
+        b[keep],
+        zero,
+        nonneg - int(dropped.sum()),
+        columns,
+    )
+
+
+@dataclass(frozen=True)
+class Solution:
+    """cvxpy's name of the status ("optimal", "infeasible", ...; "solver error: ..." when
+    Clarabel fails), the variable's value (None unless solved) and the optimum."""
+
+    status: str
+    value: np.ndarray | None = None
+    objective: float = np.inf
+
+
+def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
+    """Solve ``problem`` at its current Parameter values with Clarabel; ``variable``'s value."""
+    data, _, inverse = problem.get_problem_data(cp.CLARABEL)
+    dims = data[ConicSolver.DIMS]
+    red = reduce(
+        data[cp.settings.P],
+        data[cp.settings.C],
+        data[cp.settings.A],
+        data[cp.settings.B],
+        dims.zero,
+        dims.nonneg,
+    )
+    reduced_dims = copy.copy(dims)
+    reduced_dims.nonneg = red.nonneg
+    settings = clarabel.DefaultSettings()
+    settings.verbose = False
+    for key, value in CLARABEL_SETTINGS.items():
+        setattr(settings, key, value)
+    try:
+        result = clarabel.DefaultSolver(
+            sparse.triu(red.P).tocsc(),
+            red.c,
+            red.A,
+            red.b,
+            dims_to_solver_cones(reduced_dims),
+            settings,
+        ).solve()
+    except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
+        return Solution(f"solver error: {exc}")
+    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.settings.SOLVER_ERROR)
+    if status == cp.settings.SOLVER_ERROR:
+        return Solution(f"solver error: Clarabel {result.status}")
+    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+        return Solution(status)
+    x = np.zeros(len(data[cp.settings.C]))
+    x[red.columns] = result.x
+    start = data[cp.settings.PARAM_PROB].var_id_to_col[variable.id]
+    value = x[start : start + variable.size].reshape(variable.shape, order="F")
+    return Solution(status, value, result.obj_val + inverse[-1][cp.settings.OFFSET])
