@@ -463,6 +463,27 @@ def test_of_two_loads_one_above_the_other_the_upper_one_passes_over_first(monkey
     assert right.z > planned_right.z + 0.05 and left == planned_left
 
 
+def test_a_passing_option_out_of_reach_leaves_no_via_point_as_planned(monkeypatch):
+    """Problem 30: R lies on Y and both go to the table at once; the planned guess collides, and
+    lifting R over Y puts R's via point out of reach. That option does not keep Y's via point
+    as planned (Y rising into R, the collision it is meant to avoid): both arms go straight
+    (in joints) from waypoint to waypoint, and the segment is solved with that first guess."""
+    from cogmodel.geometry import trajectory
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(30)
+    first = [g("R", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("R", "table", "handL"), fix("Y", "table", "handR")]])
+    spec, guess = _first_guess(monkeypatch, problem, plan)
+    T, k = spec.settings.steps, spec.settings.waypoint_steps
+    for am in spec.arms:
+        dofs = robot().arm_dofs(am.arm)
+        halfway = (guess[k, dofs] + guess[T - k, dofs]) / 2
+        assert np.allclose(guess[T // 2, dofs], halfway, atol=1e-9), am.arm
+    trajectory.solve_segment.cache_clear()
+    assert trajectory.solve_segment(spec).ok
+
+
 def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
     """Problem 17's tower swap: the first linearised program is infeasible (the guess puts the
     right palm through B), so the elastic program takes over; the motion found keeps both palms

@@ -4,8 +4,8 @@ cvxpy applies the current Parameter values to the canonical form it built once
 (``Problem.get_problem_data``, DPP), and Clarabel solves that data directly. Two things are
 left out of the usual ``Problem.solve``:
 
-* cvxpy's mapping of every primal and dual value back onto its expressions (a sixth of the
-  time of a trajectory solve): the caller reads one variable's value;
+* cvxpy's mapping of every primal and dual value back onto its expressions (2 ms of a 14 ms
+  trajectory solve): the caller reads one variable's value;
 * the parts of the program that cannot matter (:func:`reduce`): explicit zeros (the dense
   Parameters' Jacobian rows are half zeros), rows without coefficients, and variables that
   only bound themselves (the elastic slack of a void collision row), which would otherwise

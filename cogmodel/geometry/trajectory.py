@@ -39,7 +39,8 @@ It stops when the true (not linearised) end-effector and waypoint errors are bel
 ``max_iterations``, that initial guess has failed. The guesses (``_guesses``) are piecewise
 linear in the joints through the waypoints and a via point above the obstacles; for two
 loaded hands, the via points may first be moved so that the hands with their loads pass each
-other, one above the other or side by side (see ``_passing_options``); a guess whose via point
+other, one above the other or side by side (see ``_passing_options``; an option whose moved
+via points are out of reach goes without any, see ``_joint_path``); a guess whose via point
 may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
 guesses of a segment share twice one guess's iterations, and only when every guess tried fails
 is the segment infeasible, with the first guess's reason. Programs are built once per
@@ -830,21 +831,28 @@ def _guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.ndarray]
         return any(np.any(depth > 0.0) for depth, _ in _held_depths(spec, guess, pairs, cross))
 
     options = _passing_options(spec, plans, collides)
+    moved = [
+        tuple(a for a, ((_, via), (_, own)) in enumerate(zip(o, plans, strict=True)) if via != own)
+        for o in options
+    ]
     for deviation in _VIA_DEVIATIONS:
-        yield _joint_path(spec, options[0], deviation)
-    for option in options[1:]:
-        yield _joint_path(spec, option, _VIA_DEVIATIONS[0])
+        yield _joint_path(spec, options[0], deviation, moved[0])
+    for option, arms in zip(options[1:], moved[1:], strict=True):
+        yield _joint_path(spec, option, _VIA_DEVIATIONS[0], arms)
 
 
-def _joint_path(spec: SegmentSpec, plans: list, max_deviation: float) -> np.ndarray:
-    """The guess through each arm's knots and an IK solution of its via pose."""
+def _joint_path(
+    spec: SegmentSpec, plans: list, max_deviation: float, moved: tuple[int, ...] = ()
+) -> np.ndarray:
+    """The guess through each arm's knots and an IK solution of its via pose. ``moved``: arms
+    whose via points a passing option moved; if one of them is out of reach, no arm gets its
+    via point (the others' as planned are what a passing option avoids)."""
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     rob = robot()
     Q = np.tile(np.array(spec.q_start), (T + 1, 1))
+    vias = []
     for am, (knots, via) in zip(spec.arms, plans, strict=True):
-        knots = dict(knots)
-        dofs = rob.arm_dofs(am.arm)
         start, goal = knots[0], knots[T]
         # Seeded halfway between the waypoints' joints (and at them); a solution on another IK
         # branch would make the guess swing its wrist, so the one nearest halfway is kept.
@@ -857,13 +865,18 @@ def _joint_path(spec: SegmentSpec, plans: list, max_deviation: float) -> np.ndar
             dev = float(np.max(np.abs(np.array(res.q) - mid)))
             if res.ok and dev < max_deviation and (best is None or dev < best[0]):
                 best = (dev, np.array(res.q))
-        if best is not None:
-            knots[T // 2] = best[1]
+        vias.append(None if best is None else best[1])
+    if any(vias[a] is None for a in moved):
+        vias = [None] * len(vias)
+    for am, (knots, _), q_via in zip(spec.arms, plans, vias, strict=True):
+        knots = dict(knots)
+        if q_via is not None:
+            knots[T // 2] = q_via
+        dofs = rob.arm_dofs(am.arm)
         ts = sorted(knots)
         for j in range(6):
             Q[:, dofs[j]] = np.interp(np.arange(T + 1), ts, [knots[t][j] for t in ts])
-        fd = rob.finger_dofs[am.arm]
-        for j in fd:
+        for j in rob.finger_dofs[am.arm]:
             Q[:, j] = np.linspace(am.fingers[0], am.fingers[1], T + 1)
     return Q
 
