@@ -12,11 +12,11 @@ from typing import ClassVar, Protocol
 from cogmodel.model.outcome import PlanOutcome
 
 #: Effort (J s) that counts as one cost unit: the mean effort of one timestamp of the surviving
-#: efficient plans under DART, 0.2145 J s over the 464 surviving plans of the 34 problems
+#: efficient plans under DART, 0.2150 J s over the 464 surviving plans of the 34 problems
 #: (``benchmarks/bench_predict.py`` prints it; geometry and plan sets of 2026-12-15). With
 #: it an effort cost is on the scale of the makespan s (a typical timestamp costs about 1), so
 #: the same beta means about the same for both costs.
-EFFORT_UNIT = 0.2145
+EFFORT_UNIT = 0.2150
 
 
 class Cost(Protocol):
