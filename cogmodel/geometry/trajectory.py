@@ -183,6 +183,8 @@ class _Program:
     def __init__(self, n_arms: int, rows: int, depart: tuple[bool, ...], arrive, settings):
         T, k, n = settings.steps, settings.waypoint_steps, 6 * n_arms
         self.rows = rows  # collision rows per step
+        self.solution: np.ndarray | None = None  # the joints (T+1, n) of the last solve
+        self.objective = np.inf  # and its optimum
         self.x = cp.Variable((T + 1) * n)
         self.Q = cp.reshape(self.x, (T + 1, n), order="C")
         self.q0 = cp.Parameter(n)
@@ -916,12 +918,12 @@ def _passing_options(spec: SegmentSpec, plans: list, collides: Callable[[], bool
     the ways the hands with their loads (each one body: blocks, palm and wrist) can pass each
     other with ``_PASSING_GAP`` between them at the via points: one body above the other
     (the load above the other at the start, or else at the end, first; then the one that
-    needs the smaller rise), or side by side (moved apart by half the
-    overlap each, the shorter way first). Loads that swap their vertical order (two blocks of
-    a tower at once; a swap is one by more than ``_SWAP_MARGIN``) try side by side first; loads
-    that swap their left-right order, one above the other, and so do other loads whose planned
-    guess ``collides()`` (takes a hand into the other hand's load); else the via points as
-    planned come first."""
+    needs the smaller rise), or side by side (moved apart by half the overlap each, the
+    shorter way first). Loads that swap their vertical order (two blocks of a tower at once;
+    a swap is one by more than ``_SWAP_MARGIN``) try side by side first; loads that swap their
+    left-right order, one above the other, and so do other loads whose planned guess
+    ``collides()`` (takes a hand into the other hand's load); else the via points as planned
+    come first."""
     if len(plans) != 2 or not all(am.held for am in spec.arms):
         return [plans]
     rob = robot()
