@@ -76,9 +76,9 @@ def reduce(
     blocked = np.bincount(cols[~alone], minlength=n) > 0
     bounded = np.bincount(cols[alone & (A.data < 0) & (b[rows] == 0)], minlength=n) > 0
     P = sparse.csc_matrix(P)
-    quadratic = np.zeros(n, dtype=bool)
-    quadratic[P.indices[P.data != 0]] = True
-    quadratic[np.repeat(np.arange(n), np.diff(P.indptr))[P.data != 0]] = True
+    P.eliminate_zeros()
+    quadratic = np.diff(P.indptr) > 0  # a column of P, or (below) a row of it
+    quadratic[P.indices] = True
     idle = bounded & ~blocked & ~quadratic & (c >= 0)
     columns = np.flatnonzero(~idle)
     A = A[:, columns]
