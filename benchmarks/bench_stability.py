@@ -15,12 +15,14 @@ import argparse
 import time
 from dataclasses import replace
 
-from cogmodel.physics import ENGINES, StabilitySettings, check_stability
+from cogmodel.physics import DART, ENGINES, Engine, StabilitySettings, check_stability
 from cogmodel.physics.probes import PROBES, H, W, scene
 from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
 
 
-def timed_checks(scenes: tuple[Scene, ...], engine: str, settings: StabilitySettings, repeat: int):
+def timed_checks(
+    scenes: tuple[Scene, ...], engine: Engine, settings: StabilitySettings, repeat: int
+):
     """(CPU ms per check, wall ms per check, results of the last round).
 
     CPU time is the figure to compare: on a shared machine wall time also counts other work.
@@ -54,13 +56,13 @@ def main() -> None:
         f"{reference.dart_time_step * 1e3:g} / {reference.pymunk_time_step * 1e3:g} ms, "
         "full second, fresh worlds"
     )
-    for engine in ENGINES:
+    for engine in ENGINES.values():
         cpu_fast, wall_fast, res_fast = timed_checks(scenes, engine, fast, args.repeat)
         cpu_ref, wall_ref, res_ref = timed_checks(scenes, engine, reference, 1)
         agree = sum(a.stable == b.stable for a, b in zip(res_fast, res_ref, strict=True))
         early = sum(r.stopped_early for r in res_fast)
         print(
-            f"{engine:>6}: fast {cpu_fast:6.2f} ms/check CPU ({wall_fast:.2f} wall; {early}/"
+            f"{engine.name:>6}: fast {cpu_fast:6.2f} ms/check CPU ({wall_fast:.2f} wall; {early}/"
             f"{len(scenes)} stopped early), reference {cpu_ref:6.1f} ms/check CPU "
             f"({wall_ref:.1f} wall), verdicts agree {agree}/{len(scenes)}"
         )
@@ -81,9 +83,9 @@ def main() -> None:
     full = replace(fast, early_stop=False)
     if args.detectors:
         print("DART collision detectors (fast settings otherwise):")
-        base = [r.stable for r in timed_checks(scenes, "dart", fast, 1)[2]]
+        base = [r.stable for r in timed_checks(scenes, DART, fast, 1)[2]]
         for detector in ("dart", "fcl", "bullet", "ode"):
-            cpu, _, res = timed_checks(scenes, "dart", replace(fast, dart_collision=detector), 1)
+            cpu, _, res = timed_checks(scenes, DART, replace(fast, dart_collision=detector), 1)
             agree = sum(r.stable == b for r, b in zip(res, base, strict=True))
             print(
                 f"  {detector:>6}: {cpu:5.2f} ms/check CPU, "
@@ -93,7 +95,7 @@ def main() -> None:
     print(
         "near the tipping point: B on A, centre d past A's edge (fast verdict / full-second sum):"
     )
-    for engine in ENGINES:
+    for engine in ENGINES.values():
         cells = []
         for d in (-0.001, -0.0002, 0.0, 0.00005, 0.0002, 0.001):
             s = scene((0.0, H / 2, 0.0), (W / 2 + d, 1.5 * H, 0.0))
@@ -101,13 +103,13 @@ def main() -> None:
             b = check_stability(s, engine=engine, settings=full)
             mark = "" if a.stable == b.stable else " DISAGREE"
             cells.append(f"{d * 1e3:+.2f} mm {'S' if a.stable else 'U'}/{b.energy:.2g} J{mark}")
-        print(f"  {engine:>6}: " + ", ".join(cells))
+        print(f"  {engine.name:>6}: " + ", ".join(cells))
 
     print(f"probe scenes, full-second statistic (threshold {fast.threshold} J):")
     for probe in PROBES:
         energies = [
             check_stability(probe.scene, engine=e, held=probe.held, settings=full).energy
-            for e in ENGINES
+            for e in ENGINES.values()
         ]
         cells = "  ".join(f"{e} {x:9.3g} J" for e, x in zip(ENGINES, energies, strict=True))
         print(f"  {probe.name:<30} expected {'stable  ' if probe.stable else 'UNSTABLE'}  {cells}")

@@ -7,9 +7,11 @@ figure gives the same bytes (reports are byte-for-byte reproducible).
 
 from __future__ import annotations
 
+import csv
 import io
 import os
 import tempfile
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -30,6 +32,15 @@ def atomic_write(path: str | Path, data: bytes | str) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def write_rows(path: str | Path, columns: Sequence[str], rows: Iterable[dict[str, object]]) -> Path:
+    """Write dict rows as a CSV with a header, atomically: never a half-written table."""
+    buf = io.StringIO(newline="")
+    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
+    writer.writeheader()
+    writer.writerows(rows)
+    return atomic_write(path, buf.getvalue())
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> Path:

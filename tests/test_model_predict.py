@@ -10,14 +10,8 @@ import pytest
 
 from cogmodel.cli import main
 from cogmodel.errors import CogmodelError
-from cogmodel.model.predict import (
-    PREDICTION_COLUMNS,
-    SOLUTION_COLUMNS,
-    prediction_rows,
-    run_model,
-    solution_rows,
-    write_csv,
-)
+from cogmodel.model.predict import run_model
+from cogmodel.report.tables import SOLUTION_COLUMNS, write_run_tables
 from cogmodel.scene import ProblemSet, load_problems
 from cogmodel.symbolic.search import solve
 from cogmodel.variants import SYMBOLIC_EFFICIENT, FullCost, MeanRule, PlanSet, predict
@@ -77,10 +71,7 @@ def test_warm_run_reads_the_cache_and_agrees(problems: list, tmp_path: Path) -> 
 
 def test_csv_files(problems: list, tmp_path: Path) -> None:
     run = run_model(problems, VARIANTS, cache_dir=tmp_path / "c")
-    sol = write_csv(tmp_path / "solutions.csv", SOLUTION_COLUMNS, solution_rows(run))
-    pred = write_csv(
-        tmp_path / "predictions.csv", PREDICTION_COLUMNS, prediction_rows(run.predictions, [1, 2])
-    )
+    pred, sol = write_run_tables(run, tmp_path, {v.name: [1, 2] for v in VARIANTS})
     with sol.open() as f:
         rows = list(csv.DictReader(f))
     n_plans = sum(len(solve(p, "efficient").plans) for p in problems)
@@ -99,7 +90,7 @@ def test_cli_writes_reports(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
     code = main(
         [
             "predict",
-            "--variant",
+            "--variants",
             "symbolic-efficient",
             "--problem",
             "2",

@@ -12,11 +12,12 @@ import pytest
 
 from cogmodel.cache import Cache
 from cogmodel.geometry import execute
+from cogmodel.model.parts import NO_PHYSICS, Body, Execution
 from cogmodel.model.predict import ModelRun, run_model
-from cogmodel.model.rollout import Mode, Rollouts, RolloutSettings, rest_of_plan_fails
+from cogmodel.model.rollout import Rollouts, rest_of_plan_fails
 from cogmodel.scene import Pose, ProblemSet, load_problems
 from cogmodel.symbolic import mirrored, solve
-from cogmodel.variants import FULL_EFFICIENT, SYMBOLIC_EFFICIENT
+from cogmodel.variants import FULL_EFFICIENT, SYMBOLIC_EFFICIENT, PlanSet
 
 FACT_PROBLEMS = (7, 8, 34)
 
@@ -34,9 +35,7 @@ def run(problem_set: ProblemSet, tmp_path_factory: pytest.TempPathFactory) -> Mo
 
 
 def outcomes(run: ModelRun, problem: int, variant=FULL_EFFICIENT):
-    from cogmodel.model.predict import mode_of
-
-    return run.outcomes[problem][variant.plan_set, mode_of(variant)]
+    return run.outcomes[problem][variant.plan_set, variant.execution]
 
 
 def test_problem_7_no_one_hand_plan_survives(run: ModelRun) -> None:
@@ -98,13 +97,14 @@ def test_geometry_reasons_are_recorded(run: ModelRun) -> None:
 def test_symbolic_variants_compute_no_geometry(
     problem_set: ProblemSet, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
+    import cogmodel.model.parts as parts
     import cogmodel.model.rollout as rollout
 
     def forbidden(*args, **kwargs):
         raise AssertionError("geometry was computed for a symbolic variant")
 
     monkeypatch.setattr(rollout, "advance", forbidden)
-    monkeypatch.setattr(rollout, "check_stability", forbidden)
+    monkeypatch.setattr(parts, "check_stability", forbidden)
     run = run_model([problem_set.problem(8)], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path)
     assert run.predictions["symbolic-efficient"].solutions[0].cost
 
@@ -119,15 +119,16 @@ def test_an_infeasible_hand_assignment_is_executed_mirrored():
         key=lambda p: (p.makespan, len(p.steps)),
     )
     own, other = execute(plan, problem), execute(mirrored(plan), problem)
-    mode = Mode(engine="none", geometry=True)
-    out = Rollouts(problem, Cache(enabled=False), RolloutSettings()).outcome(plan, mode)
+    plan_set = PlanSet("efficient")
+    execution = Execution(NO_PHYSICS, Body())
+    out = Rollouts(problem, Cache(enabled=False)).outcome(plan, plan_set, execution)
     assert out.plan == plan
     assert out.mirrored == (not own.feasible and other.feasible)
     assert out.survived == (own.feasible or other.feasible)
     if out.survived:
         executed = other if out.mirrored else own
         assert out.effort == pytest.approx(executed.effort, rel=1e-9)
-    strict = Rollouts(problem, Cache(enabled=False), RolloutSettings(mirror_if_infeasible=False))
-    kept = strict.outcome(plan, mode)
+    strict = Execution(NO_PHYSICS, Body(mirror_if_infeasible=False))
+    kept = Rollouts(problem, Cache(enabled=False)).outcome(plan, plan_set, strict)
     assert not kept.mirrored and kept.survived == own.feasible
     assert kept.failure == (None if own.feasible else "geometry")

@@ -8,8 +8,10 @@ from cogmodel.errors import CogmodelError
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.symbolic.plan import Move, Plan, Step
 from cogmodel.variants import (
+    DART,
     FULL,
     FULL_EFFICIENT,
+    NO_PHYSICS,
     PAPER_VARIANTS,
     PRESETS,
     SYMBOLIC,
@@ -53,9 +55,9 @@ def test_paper_presets() -> None:
     assert set(PAPER_VARIANTS) <= set(PRESETS)
     for name in ("full-pymunk", "full-efficient-pymunk", "effort", "effort-efficient"):
         assert name in PRESETS
-    assert SYMBOLIC.plan_set == PlanSet("all") and SYMBOLIC.physics == Physics("none")
+    assert SYMBOLIC.plan_set == PlanSet("all") and SYMBOLIC.physics == NO_PHYSICS
     assert SYMBOLIC_EFFICIENT.cost == Makespan() and not SYMBOLIC_EFFICIENT.needs_geometry
-    assert FULL_EFFICIENT.cost == FullCost() and FULL_EFFICIENT.physics.engine == "dart"
+    assert FULL_EFFICIENT.cost == FullCost() and FULL_EFFICIENT.physics.engine is DART
     assert FULL.needs_geometry and PRESETS["effort"].cost == Effort()
     # a symbolic variant scored by effort still needs the motion
     assert SYMBOLIC.swap("symbolic-effort", cost=Effort()).needs_geometry
@@ -66,10 +68,10 @@ def test_paper_presets() -> None:
 
 
 def test_variants_compare_by_parts_and_a_lesion_is_a_swap() -> None:
-    lesion = FULL_EFFICIENT.swap("no-physics", physics=Physics("none"))
-    assert lesion.physics == Physics("none") and lesion.cost == FULL_EFFICIENT.cost
+    lesion = FULL_EFFICIENT.swap("no-physics", physics=NO_PHYSICS)
+    assert lesion.physics == NO_PHYSICS and lesion.cost == FULL_EFFICIENT.cost
     assert lesion != FULL_EFFICIENT
-    same = Variant("another-name", PlanSet("efficient"), Physics("dart"), FullCost(), SumRule())
+    same = Variant("another-name", PlanSet("efficient"), Physics(DART), FullCost(), SumRule())
     assert same == FULL_EFFICIENT and hash(same) == hash(FULL_EFFICIENT)
     assert FULL_EFFICIENT.swap("m", choice=MeanRule()) != FULL_EFFICIENT
     assert FullCost(fall=1.0) != FullCost()

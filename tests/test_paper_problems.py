@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from cogmodel.physics import check_stability
+from cogmodel.physics import DART, PYMUNK, check_stability
 from cogmodel.scene import load_problems, relations
 from cogmodel.scene.model import DEFAULT_SIZE
 
@@ -127,11 +127,11 @@ def test_leaning_tilts_exceed_the_tipping_angle(ps):
 
 @pytest.mark.parametrize("config", range(35))
 def test_configuration_is_stable_in_dart(ps, config):
-    r = check_stability(ps.configuration(config), engine="dart")
+    r = check_stability(ps.configuration(config), engine=DART)
     assert r.stable, f"configuration {config}: energy {r.energy:.3g} J"
 
 
 @pytest.mark.parametrize("config", range(35))
 def test_configuration_is_stable_in_pymunk(ps, config):
-    r = check_stability(ps.configuration(config), engine="pymunk")
+    r = check_stability(ps.configuration(config), engine=PYMUNK)
     assert r.stable, f"configuration {config}: energy {r.energy:.3g} J"

@@ -10,7 +10,7 @@ import pytest
 
 from cogmodel.cli import main
 from cogmodel.commands.stability import check_entry
-from cogmodel.physics import ENGINES, StabilitySettings, check_stability
+from cogmodel.physics import DART, ENGINES, PYMUNK, Engine, StabilitySettings, check_stability
 from cogmodel.physics.probes import (
     CANTILEVER,
     LEAN,
@@ -27,15 +27,15 @@ from cogmodel.physics.probes import (
 )
 from cogmodel.scene import DEFAULT_PROBLEMS, Scene, load_problems
 
-engines = pytest.mark.parametrize("engine", ENGINES)
+engines = pytest.mark.parametrize("engine", list(ENGINES.values()), ids=list(ENGINES))
 
 
-def assert_stable(s: Scene, engine: str, **kw) -> None:
+def assert_stable(s: Scene, engine: Engine, **kw) -> None:
     r = check_stability(s, engine=engine, **kw)
     assert r.stable and r.energy < 0.01, (engine, r.energy)
 
 
-def assert_unstable(s: Scene, engine: str, **kw) -> None:
+def assert_unstable(s: Scene, engine: Engine, **kw) -> None:
     r = check_stability(s, engine=engine, **kw)
     assert not r.stable and r.energy > 0.1, (engine, r.energy)
 
@@ -125,7 +125,7 @@ def test_early_stop_keeps_the_verdict(engine):
 def test_engines_agree_on_the_size_of_a_fall():
     """Same block, same fall: the statistic differs little between 3D DART and 2D pymunk."""
     full = StabilitySettings(early_stop=False)
-    energies = [check_stability(OVERHANG, engine=e, settings=full).energy for e in ENGINES]
+    energies = [check_stability(OVERHANG, engine=e, settings=full).energy for e in (DART, PYMUNK)]
     assert energies[0] > 0.3 and 0.75 < energies[0] / energies[1] < 1.33, energies
 
 
@@ -150,8 +150,6 @@ def test_nothing_free_is_stable_without_simulating():
 def test_bad_arguments():
     with pytest.raises(ValueError, match="no blocks"):
         check_stability(UPRIGHT, held=frozenset({"Z"}))
-    with pytest.raises(ValueError, match="unknown physics engine"):
-        check_stability(UPRIGHT, engine="physx")
     with pytest.raises(ValueError, match="non-finite pose"):
         check_stability(scene((math.nan, H / 2, 0.0)))
     with pytest.raises(ValueError):
@@ -176,7 +174,7 @@ def test_stability_command_json(tmp_path, capsys):
 
 
 def test_a_failed_check_is_reported_in_its_entry():
-    entry = check_entry(scene((math.nan, H / 2, 0.0), id="bad"), ENGINES)
+    entry = check_entry(scene((math.nan, H / 2, 0.0), id="bad"), tuple(ENGINES.values()))
     assert entry["id"] == "bad"
     assert all("non-finite pose" in entry[e]["error"] for e in ENGINES)
 

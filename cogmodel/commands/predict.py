@@ -6,18 +6,12 @@ import argparse
 import time
 from pathlib import Path
 
-from cogmodel.commands import add_problems_option
+from cogmodel.commands import add_problems_option, add_variant_options, selected_variants
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import display_path
-from cogmodel.model.predict import (
-    PREDICTION_COLUMNS,
-    SOLUTION_COLUMNS,
-    prediction_rows,
-    run_model,
-    solution_rows,
-    write_csv,
-)
-from cogmodel.model.variants import PRESETS, preset
+from cogmodel.model.predict import run_model
+from cogmodel.model.variants import PRESETS
+from cogmodel.report.tables import write_run_tables
 from cogmodel.scene import load_problems
 
 _REPO = Path(__file__).resolve().parents[2]
@@ -25,13 +19,7 @@ _REPO = Path(__file__).resolve().parents[2]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_problems_option(parser)
-    parser.add_argument(
-        "--variant",
-        action="append",
-        choices=list(PRESETS),
-        metavar="NAME",
-        help=f"variant to predict (repeatable; default: all of {', '.join(PRESETS)})",
-    )
+    add_variant_options(parser, list(PRESETS))
     parser.add_argument(
         "--beta",
         action="append",
@@ -81,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         if missing:
             raise CogmodelError(f"{args.problems}: no problem(s) {missing}")
         problems = tuple(p for p in problems if p.id in set(args.problem))
-    variants = [preset(name) for name in dict.fromkeys(args.variant or PRESETS)]
+    variants = selected_variants(args)
     betas = args.beta or [1.0]
     start = time.perf_counter()
     result = run_model(
@@ -92,11 +80,7 @@ def run(args: argparse.Namespace) -> int:
         n_jobs=args.jobs,
         scheduler=args.scheduler,
     )
-    out = Path(args.out)
-    sol = write_csv(out / "solutions.csv", SOLUTION_COLUMNS, solution_rows(result))
-    pred = write_csv(
-        out / "predictions.csv", PREDICTION_COLUMNS, prediction_rows(result.predictions, betas)
-    )
+    pred, sol = write_run_tables(result, Path(args.out), {v.name: betas for v in variants})
     print(
         f"{len(problems)} problems x {len(variants)} variants in "
         f"{time.perf_counter() - start:.1f} s"

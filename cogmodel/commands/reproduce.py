@@ -13,27 +13,18 @@ import shlex
 import time
 from pathlib import Path
 
-from cogmodel.commands import add_problems_option
+from cogmodel.commands import add_problems_option, add_variant_options, selected_variants
 from cogmodel.fileio import display_path
 from cogmodel.fitting import DEFAULT_COMPARISONS, METHODS, Analysis, analyse
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
-from cogmodel.model.predict import (
-    PREDICTION_COLUMNS,
-    SOLUTION_COLUMNS,
-    ModelRun,
-    prediction_rows,
-    run_model,
-    solution_rows,
-    write_csv,
-)
-from cogmodel.model.variants import PRESETS, preset
+from cogmodel.model.predict import ModelRun, run_model
+from cogmodel.model.variants import PRESETS
 from cogmodel.report.figures import plan_drawings
 from cogmodel.report.report import write_report
+from cogmodel.report.tables import PREDICTIONS_CSV, SOLUTIONS_CSV, write_run_tables
 from cogmodel.scene import load_problems
 
 _REPO = Path(__file__).resolve().parents[2]
-PREDICTIONS_CSV = "predictions.csv"
-SOLUTIONS_CSV = "solutions.csv"
 
 
 def _positive(text: str) -> int:
@@ -58,13 +49,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--samples", type=_positive, default=10_000, metavar="N", help="bootstrap samples"
     )
-    parser.add_argument(
-        "--variants",
-        nargs="+",
-        choices=list(PRESETS),
-        metavar="NAME",
-        help=f"variants to fit (default: all of {', '.join(PRESETS)})",
-    )
+    add_variant_options(parser, list(PRESETS))
     parser.add_argument(
         "--method",
         choices=METHODS,
@@ -100,6 +85,8 @@ def command_line(args: argparse.Namespace) -> str:
     parts += ["--seed", str(args.seed), "--samples", str(args.samples)]
     if args.variants:
         parts += ["--variants", *args.variants]
+    if args.variant_file:
+        parts += ["--variant-file", display_path(args.variant_file)]
     if args.method != "ml":
         parts += ["--method", args.method]
     if args.fit_lapse:
@@ -133,14 +120,11 @@ def run_notes(run: ModelRun, analysis: Analysis) -> list[str]:
 
 def write_predictions(run: ModelRun, analysis: Analysis, out: Path) -> list[Path]:
     """solutions.csv, and predictions.csv at beta = 1 and at each experiment's fitted beta."""
-    rows = []
-    for name, vp in run.predictions.items():
-        fitted = sorted({round(f.beta, 6) for (v, _), f in analysis.fits.items() if v == name})
-        rows += prediction_rows({name: vp}, sorted({1.0, *fitted}))
-    return [
-        write_csv(out / PREDICTIONS_CSV, PREDICTION_COLUMNS, rows),
-        write_csv(out / SOLUTIONS_CSV, SOLUTION_COLUMNS, solution_rows(run)),
-    ]
+    betas = {
+        name: sorted({1.0, *{round(f.beta, 6) for (v, _), f in analysis.fits.items() if v == name}})
+        for name in run.predictions
+    }
+    return write_run_tables(run, out, betas)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -149,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
     data = load_human_data(args.data, problem_set)  # every check before any computing
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
-    variants = [preset(name) for name in dict.fromkeys(args.variants or PRESETS)]
+    variants = selected_variants(args)
     print(f"predicting {len(problems)} problems x {len(variants)} variants ...", flush=True)
     model = run_model(
         problems,

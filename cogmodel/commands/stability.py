@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cogmodel.commands import add_problems_option
 from cogmodel.fileio import atomic_write, display_path
-from cogmodel.physics import ENGINES, check_stability
+from cogmodel.physics import ENGINES, Engine, check_stability
 from cogmodel.scene import Scene, load_problems
 
 
@@ -34,16 +34,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
 
 
-def check_entry(scene: Scene, engines: tuple[str, ...]) -> dict:
+def check_entry(scene: Scene, engines: tuple[Engine, ...]) -> dict:
     """One configuration's verdicts: {"id", engine: {"stable", "energy"} or {"error"}}."""
     entry: dict = {"id": scene.id}
     for engine in engines:
         try:
             result = check_stability(scene, engine=engine)
         except Exception as exc:  # a physics failure is data for this entry, not a crash
-            entry[engine] = {"error": f"{type(exc).__name__}: {exc}"}
+            entry[engine.name] = {"error": f"{type(exc).__name__}: {exc}"}
         else:
-            entry[engine] = {"stable": result.stable, "energy": result.energy}
+            entry[engine.name] = {"stable": result.stable, "energy": result.energy}
     return entry
 
 
@@ -74,18 +74,20 @@ def markdown(entries: list[dict], engines: tuple[str, ...], source: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     problems = load_problems(args.problems)
-    engines = ENGINES if args.engine == "both" else (args.engine,)
-    entries = [check_entry(scene, engines) for scene in problems.configurations]
+    names = tuple(ENGINES) if args.engine == "both" else (args.engine,)
+    entries = [
+        check_entry(scene, tuple(ENGINES[n] for n in names)) for scene in problems.configurations
+    ]
     if args.json:
         print(json.dumps(entries, indent=2))
     else:
         for entry in entries:
-            cells = [f"{e}: {verdict_text(entry[e]):<18}" for e in engines]
+            cells = [f"{e}: {verdict_text(entry[e]):<18}" for e in names]
             print(f"configuration {entry['id']!s:>4}  " + "  ".join(cells))
     if args.out:
         path = atomic_write(
-            Path(args.out) / "stability.md", markdown(entries, engines, display_path(args.problems))
+            Path(args.out) / "stability.md", markdown(entries, names, display_path(args.problems))
         )
         print(f"wrote {path}")
-    ok = all(entry[e].get("stable", False) for entry in entries for e in engines)
+    ok = all(entry[e].get("stable", False) for entry in entries for e in names)
     return 0 if ok else 1

@@ -16,6 +16,7 @@ J s (kinetic energy integrated over time), work J (see :mod:`cogmodel.geometry.e
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -392,8 +393,17 @@ class Motion:
     solve_seconds: float = 0.0
 
 
-def execute(plan: Plan, problem: Problem, settings: GeometrySettings | None = None) -> Motion:
-    """Run :func:`advance` over every timestamp of the plan (stops at the first infeasible one)."""
+def execute(
+    plan: Plan,
+    problem: Problem,
+    settings: GeometrySettings | None = None,
+    after: Callable[[int, MotionState], MotionState] | None = None,
+) -> Motion:
+    """Run :func:`advance` over every timestamp of the plan (stops at the first infeasible one).
+
+    ``after(t, state)`` may replace the state reached at timestamp ``t`` (the model's physics
+    lets a configuration that fell settle there), and the plan goes on from what it returns.
+    """
     state = initial_state(problem)
     names = problem.initial.names
     qs = [np.array(state.q)[None]]
@@ -423,7 +433,7 @@ def execute(plan: Plan, problem: Problem, settings: GeometrySettings | None = No
                 blocks[n].append(np.tile(pose, (steps, 1)))
         effort += out.effort
         work += out.work
-        state = out.state
+        state = out.state if after is None else after(t, out.state)
         configurations.append(state.scene)
         held.append(state.held)
     traj = np.concatenate(qs)

@@ -29,7 +29,8 @@ class PlanOutcome:
     reason: str | None = None
     #: Why it was discarded: "geometry" (the body cannot execute it) or "fall" (None: survived).
     failure: Failure | None = None
-    #: The body executed the plan's mirror image (hands swapped): see ``RolloutSettings``.
+    #: The body executed the plan's mirror image (hands swapped): see
+    #: ``Body.mirror_if_infeasible``.
     mirrored: bool = False
 
     @property

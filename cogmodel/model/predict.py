@@ -1,7 +1,8 @@
 """Predictions for a problem set under many variants, computed once per distinct piece of work.
 
 The work is split by what it depends on: symbolic solutions by (problem, plan set), plan
-outcomes by (problem, plan set, :class:`Mode`); variants that share a plan set and a mode share
+outcomes by (problem, plan set, :class:`Execution`); variants that share a plan set and an
+execution share
 the outcomes and differ only in how they score and choose, which is cheap. Each problem is one
 job (joblib processes, or a Dask cluster with ``scheduler``); the jobs share the disk cache.
 
@@ -11,32 +12,26 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 
 from __future__ import annotations
 
-import csv
-import io
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import joblib
-import numpy as np
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
-from cogmodel.fileio import atomic_write
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
-from cogmodel.model.costs import FullCost
 from cogmodel.model.outcome import PlanOutcome
-from cogmodel.model.rollout import Mode, Rollouts, RolloutSettings
-from cogmodel.model.variants import PlanSet, Variant
+from cogmodel.model.parts import Execution, PlanSet
+from cogmodel.model.rollout import Rollouts
+from cogmodel.model.variants import Variant
 from cogmodel.scene import Problem
 from cogmodel.symbolic.search import SearchStats, SolutionSet
 
-#: Outcomes of one problem: keyed by (plan set, mode), in the planner's order of solutions.
-ProblemOutcomes = dict[tuple[PlanSet, Mode], tuple[PlanOutcome, ...]]
-
-
-def mode_of(variant: Variant) -> Mode:
-    return Mode(variant.physics.engine, variant.needs_geometry)
+#: Outcomes of one problem: keyed by (plan set, execution), in the planner's order of solutions.
+ProblemOutcomes = dict[tuple[PlanSet, Execution], tuple[PlanOutcome, ...]]
+#: What a problem's job computes: one outcome set per (plan set, execution).
+Needs = Sequence[tuple[PlanSet, Execution]]
 
 
 def _solutions_key(problem: Problem, plan_set: PlanSet) -> str:
@@ -45,58 +40,45 @@ def _solutions_key(problem: Problem, plan_set: PlanSet) -> str:
     )
 
 
-def _outcomes_key(
-    problem: Problem, plan_set: PlanSet, mode: Mode, settings: RolloutSettings
-) -> str:
+def _outcomes_key(problem: Problem, plan_set: PlanSet, execution: Execution) -> str:
     code = code_fingerprint(
         "cogmodel.scene",
         "cogmodel.symbolic",
         "cogmodel.geometry",
         "cogmodel.physics",
         "cogmodel.model.outcome",
+        "cogmodel.model.parts",
         "cogmodel.model.rollout",
     )
-    return content_key("outcomes", (problem, plan_set, mode, settings), code)
+    return content_key("outcomes", (problem, plan_set, execution), code)
 
 
 @dataclass(frozen=True)
 class ProblemResult:
-    """One problem's job: the planner's searches and the outcomes of their plans per mode."""
+    """One problem's job: the planner's searches and the outcomes of their plans per execution."""
 
     searches: dict[PlanSet, SearchStats]
     outcomes: ProblemOutcomes
 
 
-def problem_outcomes(
-    problem: Problem,
-    needs: Sequence[tuple[PlanSet, Mode]],
-    cache: Cache,
-    settings: RolloutSettings,
-) -> ProblemResult:
-    """The outcomes of every plan of ``problem`` for each (plan set, mode) in ``needs``."""
-    rollouts = Rollouts(problem, cache, settings)
+def problem_outcomes(problem: Problem, needs: Needs, cache: Cache) -> ProblemResult:
+    """The outcomes of every plan of ``problem`` for each (plan set, execution) in ``needs``."""
+    rollouts = Rollouts(problem, cache)
     solutions: dict[PlanSet, SolutionSet] = {
         ps: cache.get_or_compute_key(_solutions_key(problem, ps), lambda ps=ps: ps.solve(problem))
         for ps, _ in needs
     }
     outcomes: ProblemOutcomes = {
-        (ps, mode): cache.get_or_compute_key(
-            _outcomes_key(problem, ps, mode, settings),
-            lambda ps=ps, m=mode: tuple(
-                rollouts.outcome(p, m, ps.fix_rule) for p in solutions[ps].plans
-            ),
+        (ps, ex): cache.get_or_compute_key(
+            _outcomes_key(problem, ps, ex),
+            lambda ps=ps, ex=ex: tuple(rollouts.outcome(p, ps, ex) for p in solutions[ps].plans),
         )
-        for ps, mode in needs
+        for ps, ex in needs
     }
     return ProblemResult({w: s.stats for w, s in solutions.items()}, outcomes)
 
 
-def cached_result(
-    problem: Problem,
-    needs: Sequence[tuple[PlanSet, Mode]],
-    cache: Cache,
-    settings: RolloutSettings,
-) -> ProblemResult | None:
+def cached_result(problem: Problem, needs: Needs, cache: Cache) -> ProblemResult | None:
     """The problem's result if every piece of it is in the cache (and sound), else None.
 
     Checked in the calling process, so a warm run starts no worker at all.
@@ -109,11 +91,11 @@ def cached_result(
         if not found:
             return None
         searches[ps] = solutions.stats
-    for ps, mode in needs:
-        found, value = cache.load(_outcomes_key(problem, ps, mode, settings))
+    for ps, ex in needs:
+        found, value = cache.load(_outcomes_key(problem, ps, ex))
         if not found:
             return None
-        outcomes[ps, mode] = value
+        outcomes[ps, ex] = value
     return ProblemResult(searches, outcomes)
 
 
@@ -127,6 +109,17 @@ class ModelRun:
     predictions: dict[str, VariantPredictions] = field(repr=False)
     #: The planner's search statistics per (problem, plan set).
     searches: dict[tuple[int, PlanSet], SearchStats] = field(repr=False)
+
+    def variant(self, name: str) -> Variant:
+        """The run's variant of that name (every part, every setting it was run with)."""
+        for v in self.variants:
+            if v.name == name:
+                return v
+        raise KeyError(f"no variant {name!r} in this run; it has {[v.name for v in self.variants]}")
+
+    def describe(self) -> dict[str, str]:
+        """Each variant's full description: its parts with all their parameters and settings."""
+        return {v.name: v.describe() for v in self.variants}
 
     @property
     def incomplete_searches(self) -> tuple[tuple[int, PlanSet], ...]:
@@ -158,7 +151,6 @@ def run_model(
     use_cache: bool = True,
     n_jobs: int = 1,
     scheduler: str | None = None,
-    settings: RolloutSettings | None = None,
 ) -> ModelRun:
     """Compute the outcomes every variant needs and turn them into predictions.
 
@@ -170,13 +162,12 @@ def run_model(
         raise CogmodelError(f"variant names must be unique, got {names}")
     if not problems:
         raise CogmodelError("no problems to predict")
-    settings = settings or RolloutSettings()
     cache = Cache(Path(cache_dir), enabled=use_cache) if cache_dir else Cache(enabled=use_cache)
-    needs = tuple(dict.fromkeys((v.plan_set, mode_of(v)) for v in variants))
-    results = [cached_result(p, needs, cache, settings) for p in problems]
+    needs = tuple(dict.fromkeys((v.plan_set, v.execution) for v in variants))
+    results = [cached_result(p, needs, cache) for p in problems]
     todo = [p for p, r in zip(problems, results, strict=True) if r is None]
     if todo:
-        jobs = (joblib.delayed(problem_outcomes)(p, needs, cache, settings) for p in todo)
+        jobs = (joblib.delayed(problem_outcomes)(p, needs, cache) for p in todo)
         n = min(n_jobs, len(todo)) if n_jobs > 0 else n_jobs
         done = iter(_on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n)(jobs))
         results = [r if r is not None else next(done) for r in results]
@@ -191,7 +182,7 @@ def run_model(
         v.name: VariantPredictions(
             v.name,
             ids,
-            tuple(_solution_costs(i, v, outcomes[i][v.plan_set, mode_of(v)]) for i in ids),
+            tuple(_solution_costs(i, v, outcomes[i][v.plan_set, v.execution]) for i in ids),
             v.choice,
         )
         for v in variants
@@ -230,90 +221,3 @@ def predict(
     return run_model(
         problems, variants, cache_dir=cache_dir, n_jobs=n_jobs, scheduler=scheduler
     ).predictions
-
-
-SOLUTION_COLUMNS = (
-    "problem",
-    "variant",
-    "solution",
-    "hands",
-    "s",
-    "f",
-    "effort",
-    "cost",
-    "survived",
-    "stable",
-    "recoverable_falls",
-    "fall_times",
-    "reason",
-    "mirrored",
-    "plan",
-)
-PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
-
-
-def solution_rows(run: ModelRun) -> list[dict[str, object]]:
-    """One row per problem x variant x solution (discarded ones included, with the reason).
-
-    ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
-    ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
-    geometrically infeasible).
-    """
-    rows: list[dict[str, object]] = []
-    f_cost = FullCost()
-    for v in run.variants:
-        mode = mode_of(v)
-        for i in run.problems:
-            for j, o in enumerate(run.outcomes[i][v.plan_set, mode]):
-                rows.append(
-                    {
-                        "problem": i,
-                        "variant": v.name,
-                        "solution": j,
-                        "hands": len(o.plan.hands),
-                        "s": o.plan.makespan,
-                        "f": f_cost(o),
-                        "effort": "" if o.effort is None else f"{o.effort:.6g}",
-                        "cost": f"{v.cost(o):.6g}" if o.survived else "",
-                        "survived": o.survived,
-                        "stable": "" if mode.engine == "none" else o.survived,
-                        "recoverable_falls": o.recoverable_falls,
-                        "fall_times": " ".join(map(str, o.falls)),
-                        "reason": o.reason or "",
-                        "mirrored": o.mirrored,
-                        "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
-                    }
-                )
-    return rows
-
-
-def prediction_rows(
-    predictions: dict[str, VariantPredictions], betas: Sequence[float]
-) -> list[dict[str, object]]:
-    rows: list[dict[str, object]] = []
-    b = np.asarray(betas, dtype=float)
-    for vp in predictions.values():
-        p = vp.p_one(b)
-        n_one, n_two = vp.n_one_hand(), vp.n_two_hand()
-        for j, problem in enumerate(vp.problems):
-            for k, beta in enumerate(b):
-                rows.append(
-                    {
-                        "problem": problem,
-                        "variant": vp.variant,
-                        "beta": f"{beta:g}",
-                        "p_one_hand": f"{p[k, j]:.6f}",
-                        "n_one_hand": int(n_one[j]),
-                        "n_two_hand": int(n_two[j]),
-                    }
-                )
-    return rows
-
-
-def write_csv(path: Path | str, columns: Sequence[str], rows: Iterable[dict[str, object]]) -> Path:
-    """Write atomically (see :func:`cogmodel.fileio.atomic_write`): never a half-written table."""
-    buf = io.StringIO(newline="")
-    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return atomic_write(path, buf.getvalue())

@@ -17,20 +17,22 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.geometry.motion import (
-    GeometrySettings,
+    Motion,
     MotionState,
     StepOutcome,
     advance,
+    execute,
     initial_state,
     with_scene,
 )
 from cogmodel.model.outcome import PlanOutcome
-from cogmodel.physics import StabilityResult, StabilitySettings, check_stability
+from cogmodel.model.parts import Body, Execution, Physics, PlanSet
+from cogmodel.physics import StabilityResult
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.schedule import mirrored
@@ -46,36 +48,6 @@ from cogmodel.symbolic.state import (
     world,
     world_from_scene,
 )
-
-#: "No physics": configurations are not checked (the symbolic variants, or effort alone).
-NO_PHYSICS = "none"
-
-
-@dataclass(frozen=True)
-class RolloutSettings:
-    """Everything a rollout's result depends on besides the plan and problem (part of the keys).
-
-    ``mirror_if_infeasible``: a plan says which hand does what only up to a mirror image (the
-    planner keeps one of each pair), and a person uses whichever assignment the body can do. So
-    when the body cannot execute the plan's own assignment, its mirror image (for a one-hand
-    plan: the other hand) is executed instead, and the outcome records ``mirrored``.
-    """
-
-    stability: StabilitySettings = field(default_factory=StabilitySettings)
-    geometry: GeometrySettings = field(default_factory=GeometrySettings)
-    mirror_if_infeasible: bool = True
-
-
-@dataclass(frozen=True)
-class Mode:
-    """How plans are executed: with or without geometry, checked by which engine (or none)."""
-
-    engine: str = NO_PHYSICS
-    geometry: bool = False
-
-    def __post_init__(self) -> None:
-        if self.engine != NO_PHYSICS and not self.geometry:
-            raise ValueError("a physics check needs the geometric solution's configurations")
 
 
 def _code() -> str:
@@ -168,43 +140,43 @@ class Check:
 
 
 #: A node of the prefix tree of plans: (lineage, prefix). ``prefix`` is the moves of timestamps
-#: 1..t; ``lineage`` is "" while nothing has fallen along it, else the engine whose settled
+#: 1..t; ``lineage`` is None while nothing has fallen along it, else the physics whose settled
 #: scenes it continued from. Execution is deterministic, so a node identifies its state.
-Node = tuple[str, tuple[tuple[Move, ...], ...]]
+Node = tuple[Physics | None, tuple[tuple[Move, ...], ...]]
 
 
 class Rollouts:
     """Rollouts of many plans of one problem, sharing every segment and verdict they can.
 
-    Geometric steps are memoised per node (so plans with a common prefix, in every mode and plan
-    set, share their motion), stability verdicts per (node, engine); both also go to the disk
-    cache under the problem's content hash, the node and the settings.
+    Geometric steps are memoised per (body, node), so plans with a common prefix share their
+    motion in every plan set and physics; stability verdicts per (body, physics, node). Both also
+    go to the disk cache under the problem's content hash, the node and the parts.
     """
 
-    def __init__(self, problem: Problem, cache: Cache, settings: RolloutSettings) -> None:
+    def __init__(self, problem: Problem, cache: Cache) -> None:
         self.problem = problem
         self.cache = cache
-        self.settings = settings
-        self._worlds: dict[str, World] = {}
-        self._base = content_key("rollout", (problem, settings), _code())
-        self._steps: dict[Node, StepOutcome] = {}
-        self._checks: dict[tuple[Node, str], Check] = {}
-        self._outcomes: dict[tuple[Plan, Mode, str], PlanOutcome] = {}
+        self._worlds: dict[FixRule, World] = {}
+        self._base = content_key("rollout", problem, _code())
+        self._steps: dict[tuple[Body, Node], StepOutcome] = {}
+        self._checks: dict[tuple[Body, Physics, Node], Check] = {}
+        self._outcomes: dict[tuple[Plan, PlanSet, Execution], PlanOutcome] = {}
 
-    def outcome(self, plan: Plan, mode: Mode, fix_rule: FixRule = "final") -> PlanOutcome:
-        """What happens to ``plan`` when executed in ``mode``.
+    def outcome(self, plan: Plan, plan_set: PlanSet, execution: Execution) -> PlanOutcome:
+        """What happens to ``plan`` (one of ``plan_set``'s) when executed as ``execution`` says.
 
-        ``fix_rule`` is the planner's (it decides whether a fall leaves the rest of the plan
-        applicable).
+        The plan set's ``fix_rule`` decides whether a fall leaves the rest of the plan applicable.
         """
-        key = (plan, mode, fix_rule)
+        key = (plan, plan_set, execution)
         if key not in self._outcomes:
+            fix_rule = plan_set.fix_rule
             if fix_rule not in self._worlds:
                 self._worlds[fix_rule] = world(self.problem, fix_rule=fix_rule)
             w = self._worlds[fix_rule]
-            out = self._run(plan, mode, w)
-            if out.failure == "geometry" and self.settings.mirror_if_infeasible:
-                other = self._run(mirrored(plan), mode, w)
+            out = self._run(plan, execution, w)
+            body = execution.body
+            if out.failure == "geometry" and body is not None and body.mirror_if_infeasible:
+                other = self._run(mirrored(plan), execution, w)
                 if other.failure == "geometry":
                     out = replace(out, reason=f"{out.reason}; mirrored: {other.reason}")
                 else:
@@ -212,70 +184,81 @@ class Rollouts:
             self._outcomes[key] = out
         return self._outcomes[key]
 
-    def _run(self, plan: Plan, mode: Mode, w: World) -> PlanOutcome:
-        if not mode.geometry:
-            return PlanOutcome(plan, mode.engine, survived=True)
+    def _run(self, plan: Plan, execution: Execution, w: World) -> PlanOutcome:
+        physics, body = execution.physics, execution.body
+        label = physics.name
+        if body is None:
+            return PlanOutcome(plan, label, survived=True)
         state = initial_state(self.problem)
         falls: list[int] = []
         effort = 0.0
-        lineage = ""
+        lineage: Physics | None = None
         prefix: tuple[tuple[Move, ...], ...] = ()
         for t in range(1, plan.makespan + 1):
             prefix += (plan.at(t),)
             node = (lineage, prefix)
-            step = self._advance(node, state)
+            step = self._advance(body, node, state)
             if not step.feasible:
                 reason = f"t={t}: {step.reason}"
-                return PlanOutcome(plan, mode.engine, False, tuple(falls), None, reason, "geometry")
+                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "geometry")
             effort += step.effort
             state = step.state
-            if mode.engine == NO_PHYSICS:
+            if physics.engine is None:
                 continue
-            check = self._check(node, state, mode.engine)
+            check = self._check(body, physics, node, state)
             if not check.fell:
                 continue
             failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, w)
             if failure is not None:
                 reason = f"t={t}: fell, {failure}"
-                return PlanOutcome(plan, mode.engine, False, tuple(falls), None, reason, "fall")
+                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "fall")
             falls.append(t)
-            state, lineage = check.state, mode.engine
-        return PlanOutcome(plan, mode.engine, True, tuple(falls), effort)
+            state, lineage = check.state, physics
+        return PlanOutcome(plan, label, True, tuple(falls), effort)
 
-    def _key(self, kind: str, node: Node, *extra: object) -> str:
-        return content_key(kind, (self._base, node, *extra))
+    def _key(self, kind: str, *parts: object) -> str:
+        return content_key(kind, (self._base, *parts))
 
-    def _advance(self, node: Node, state: MotionState) -> StepOutcome:
+    def _advance(self, body: Body, node: Node, state: MotionState) -> StepOutcome:
         """The geometric step into ``node`` from ``state``, the state of the node's parent."""
-        if node not in self._steps:
+        if (body, node) not in self._steps:
             moves = node[1][-1]
             # The trajectory itself is not kept: only its end state and effort matter here.
-            self._steps[node] = self.cache.get_or_compute_key(
-                self._key("geometry-step", node),
-                lambda: replace(
-                    advance(state, moves, self.problem, self.settings.geometry), segment=None
-                ),
+            self._steps[body, node] = self.cache.get_or_compute_key(
+                self._key("geometry-step", body.robot, body.geometry, node),
+                lambda: replace(advance(state, moves, self.problem, body.geometry), segment=None),
             )
-        return self._steps[node]
+        return self._steps[body, node]
 
-    def _check(self, node: Node, state: MotionState, engine: str) -> Check:
+    def _check(self, body: Body, physics: Physics, node: Node, state: MotionState) -> Check:
         """The physics check of the node's configuration (memoised and cached)."""
-        if (node, engine) not in self._checks:
+        if (body, physics, node) not in self._checks:
 
             def run() -> Check:
-                verdict = check_stability(
-                    state.scene,
-                    engine=engine,
-                    held=state.held,
-                    settle=True,
-                    settings=self.settings.stability,
-                )
+                verdict = physics.check(state.scene, state.held)
                 moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
                 if verdict.stable and not moved:
                     return Check(verdict, moved, state)
                 return Check(verdict, moved, with_scene(state, verdict.final_scene(state.scene)))
 
-            self._checks[node, engine] = self.cache.get_or_compute_key(
-                self._key("stability", node, engine), run
+            self._checks[body, physics, node] = self.cache.get_or_compute_key(
+                self._key("stability", body.robot, body.geometry, node, physics), run
             )
-        return self._checks[node, engine]
+        return self._checks[body, physics, node]
+
+
+def executed_motion(problem: Problem, outcome: PlanOutcome, execution: Execution) -> Motion:
+    """The motion behind ``outcome``, as the rollout executed it: the hand assignment it used
+    (the mirror image if ``outcome.mirrored``), its body's settings, and the configurations
+    that fell settled by its physics before the plan went on. A plan executed without geometry
+    (the symbolic variants) is drawn on the default :class:`Body`."""
+    plan = mirrored(outcome.plan) if outcome.mirrored else outcome.plan
+    body = execution.body or Body()
+    physics = execution.physics
+
+    def settle(t: int, state: MotionState) -> MotionState:
+        if t not in outcome.falls:
+            return state
+        return with_scene(state, physics.check(state.scene, state.held).final_scene(state.scene))
+
+    return execute(plan, problem, body.geometry, settle)

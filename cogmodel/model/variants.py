@@ -8,65 +8,12 @@ name is a label only; it takes no part in equality, so a renamed copy shares cac
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, replace
-from typing import Literal
 
 from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
-from cogmodel.scene import Problem
-from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
-
-PLAN_SETS: tuple[str, ...] = ("efficient", "all")
-PHYSICS_ENGINES: tuple[str, ...] = ("none", "dart", "pymunk")
-
-
-@dataclass(frozen=True)
-class PlanSet:
-    """Which symbolic solutions a variant considers, and how the planner finds them.
-
-    ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
-    ``seed``, ``fix_rule`` and ``max_extra_moves`` are passed to :func:`cogmodel.symbolic.solve`.
-
-    ``max_extra_moves`` bounds every problem's one-hand and two-hand solutions at the same
-    distance from the shortest solution of their class (default 2: one extra Grasp+Place
-    detour). The paper's rule alone ("raise the
-    length bound until no new unique solution appears") does not terminate on our state space for
-    the tower problems: solution counts grow with every extra detour, mostly two-hand ones, into
-    the tens of thousands, so a budget would cut each problem at a different length. ``None``
-    restores the unbounded rule, guarded by the planner's budget.
-    """
-
-    which: Literal["efficient", "all"] = "efficient"
-    method: Literal["enumerate", "mcts"] = "enumerate"
-    seed: int = 0
-    fix_rule: Literal["final", "relative"] = "final"
-    max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES
-
-    def __post_init__(self) -> None:
-        if self.which not in PLAN_SETS:
-            raise ValueError(f"plan set must be one of {PLAN_SETS}, got {self.which!r}")
-
-    def solve(self, problem: Problem) -> SolutionSet:
-        return solve(
-            problem,
-            plan_set=self.which,
-            method=self.method,
-            seed=self.seed,
-            fix_rule=self.fix_rule,
-            max_extra_moves=self.max_extra_moves,
-        )
-
-
-@dataclass(frozen=True)
-class Physics:
-    """How intermediate configurations are checked: ``none`` (symbolic variants), ``dart`` (the
-    paper) or ``pymunk`` (2D ablation)."""
-
-    engine: Literal["none", "dart", "pymunk"] = "dart"
-
-    def __post_init__(self) -> None:
-        if self.engine not in PHYSICS_ENGINES:
-            raise ValueError(f"physics must be one of {PHYSICS_ENGINES}, got {self.engine!r}")
+from cogmodel.model.parts import Body, Execution, Physics, PlanSet
+from cogmodel.physics import DART, PYMUNK, Engine
 
 
 def _describe(part: object) -> str:
@@ -83,11 +30,17 @@ class Variant:
     physics: Physics
     cost: Cost
     choice: ChoiceRule
+    body: Body = field(default_factory=Body)
 
     @property
     def needs_geometry(self) -> bool:
         """Physics checks the geometric solution's configurations; effort reads its motion."""
-        return self.physics.engine != "none" or self.cost.needs_geometry
+        return self.physics.engine is not None or self.cost.needs_geometry
+
+    @property
+    def execution(self) -> Execution:
+        """How this variant's plans are executed (variants that share it share the outcomes)."""
+        return Execution(self.physics, self.body if self.needs_geometry else None)
 
     def swap(self, name: str, **parts: object) -> Variant:
         """A lesion or extension: this variant with some parts replaced, under a new name."""
@@ -95,22 +48,23 @@ class Variant:
 
     def describe(self) -> str:
         return ", ".join(
-            f"{f}={_describe(getattr(self, f))}" for f in ("plan_set", "physics", "cost", "choice")
+            f"{f}={_describe(getattr(self, f))}"
+            for f in ("plan_set", "physics", "cost", "choice", "body")
         )
 
 
-def _v(name: str, plans: str, physics: str, cost: Cost) -> Variant:
-    return Variant(name, PlanSet(plans), Physics(physics), cost, SumRule())  # type: ignore[arg-type]
+def _v(name: str, plans: str, engine: Engine | None, cost: Cost) -> Variant:
+    return Variant(name, PlanSet(plans), Physics(engine), cost, SumRule())  # type: ignore[arg-type]
 
 
-SYMBOLIC = _v("symbolic", "all", "none", Makespan())
-SYMBOLIC_EFFICIENT = _v("symbolic-efficient", "efficient", "none", Makespan())
-FULL = _v("full", "all", "dart", FullCost())
-FULL_EFFICIENT = _v("full-efficient", "efficient", "dart", FullCost())
-FULL_PYMUNK = _v("full-pymunk", "all", "pymunk", FullCost())
-FULL_EFFICIENT_PYMUNK = _v("full-efficient-pymunk", "efficient", "pymunk", FullCost())
-EFFORT = _v("effort", "all", "dart", Effort())
-EFFORT_EFFICIENT = _v("effort-efficient", "efficient", "dart", Effort())
+SYMBOLIC = _v("symbolic", "all", None, Makespan())
+SYMBOLIC_EFFICIENT = _v("symbolic-efficient", "efficient", None, Makespan())
+FULL = _v("full", "all", DART, FullCost())
+FULL_EFFICIENT = _v("full-efficient", "efficient", DART, FullCost())
+FULL_PYMUNK = _v("full-pymunk", "all", PYMUNK, FullCost())
+FULL_EFFICIENT_PYMUNK = _v("full-efficient-pymunk", "efficient", PYMUNK, FullCost())
+EFFORT = _v("effort", "all", DART, Effort())
+EFFORT_EFFICIENT = _v("effort-efficient", "efficient", DART, Effort())
 FULL_EFFICIENT_MEAN = FULL_EFFICIENT.swap("full-efficient-mean", choice=MeanRule())
 
 #: The named variants: the paper's four lesion models first, then the ablations.

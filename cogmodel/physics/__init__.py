@@ -25,11 +25,18 @@ on until it is still, for the poses the blocks fall into.
 """
 
 from cogmodel.physics.check import check_stability
-from cogmodel.physics.result import (
-    ENGINES,
-    SimulationError,
-    StabilityResult,
-    StabilitySettings,
-)
+from cogmodel.physics.engines import DART, ENGINES, PYMUNK, Dart, Engine, Pymunk
+from cogmodel.physics.result import SimulationError, StabilityResult, StabilitySettings
 
-__all__ = ["ENGINES", "SimulationError", "StabilityResult", "StabilitySettings", "check_stability"]
+__all__ = [
+    "DART",
+    "ENGINES",
+    "PYMUNK",
+    "Dart",
+    "Engine",
+    "Pymunk",
+    "SimulationError",
+    "StabilityResult",
+    "StabilitySettings",
+    "check_stability",
+]

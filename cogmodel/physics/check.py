@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import math
 
-from cogmodel.physics.dart import dart_simulation
-from cogmodel.physics.pymunk2d import PymunkSimulation
-from cogmodel.physics.result import ENGINES, StabilityResult, StabilitySettings
-from cogmodel.physics.simulate import Simulation, run
+from cogmodel.physics.engines import DART, Engine
+from cogmodel.physics.result import StabilityResult, StabilitySettings
+from cogmodel.physics.simulate import run
 from cogmodel.scene import Scene
 
 DEFAULT_SETTINGS = StabilitySettings()
@@ -16,7 +15,7 @@ DEFAULT_SETTINGS = StabilitySettings()
 def check_stability(
     scene: Scene,
     *,
-    engine: str = "dart",
+    engine: Engine = DART,
     held: frozenset[str] = frozenset(),
     settle: bool = False,
     settings: StabilitySettings | None = None,
@@ -34,15 +33,8 @@ def check_stability(
     unknown = held - set(scene.names)
     if unknown:
         raise ValueError(f"scene {scene.id!r} has no blocks {sorted(unknown)} to hold")
-    if engine not in ENGINES:
-        raise ValueError(f"unknown physics engine {engine!r} (choose from {', '.join(ENGINES)})")
     if all(name in held for name in scene.names):
         # Nothing can move: no simulation needed.
         poses = tuple((b.name, b.pose) for b in scene.blocks)
-        return StabilityResult(True, 0.0, poses, engine, stopped_early=True)
-    sim: Simulation = (
-        dart_simulation(scene, held, settings)
-        if engine == "dart"
-        else PymunkSimulation(scene, held, settings)
-    )
-    return run(sim, settings, engine, settle)
+        return StabilityResult(True, 0.0, poses, engine.name, stopped_early=True)
+    return run(engine.simulation(scene, held, settings), settings, engine.name, settle)

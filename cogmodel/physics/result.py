@@ -11,10 +11,6 @@ class SimulationError(RuntimeError):
     """An engine produced non-finite motion: a failure to report for that scene, not a verdict."""
 
 
-#: The engines behind :func:`cogmodel.physics.check_stability`.
-ENGINES: tuple[str, ...] = ("dart", "pymunk")
-
-
 @dataclass(frozen=True)
 class StabilitySettings:
     """Parameters of the check; the defaults are the paper's (see :mod:`cogmodel.physics`).

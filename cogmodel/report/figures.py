@@ -13,11 +13,11 @@ from matplotlib.figure import Figure
 from statsmodels.stats.proportion import proportion_confint
 
 from cogmodel.fitting import Analysis, Observations
-from cogmodel.geometry import execute
-from cogmodel.model.predict import ModelRun, mode_of
+from cogmodel.model.outcome import PlanOutcome
+from cogmodel.model.predict import ModelRun
+from cogmodel.model.rollout import executed_motion
 from cogmodel.report.plan_drawing import plan_figure
 from cogmodel.scene import ProblemSet
-from cogmodel.symbolic.plan import Plan
 
 #: One colour per experiment, in run order (the paper's red for the lab, blue for online).
 EXPERIMENT_COLOURS = ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b")
@@ -128,16 +128,16 @@ def illustrated_problems(analysis: Analysis, n: int = 3) -> tuple[int, ...]:
     return tuple(best.problems[j] for j in picks)
 
 
-def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[Plan, float] | None:
+def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[PlanOutcome, float] | None:
     """The variant's lowest-cost surviving plan of a problem (first in the planner's order on
-    ties), with its cost; None if no plan survived."""
-    v = next(v for v in run.variants if v.name == variant)
-    outcomes = run.outcomes[problem][v.plan_set, mode_of(v)]
-    alive = [(float(v.cost(o)), i, o.plan) for i, o in enumerate(outcomes) if o.survived]
+    ties), as its outcome, with its cost; None if no plan survived."""
+    v = run.variant(variant)
+    outcomes = run.outcomes[problem][v.plan_set, v.execution]
+    alive = [(float(v.cost(o)), i, o) for i, o in enumerate(outcomes) if o.survived]
     if not alive:
         return None
-    cost, _, plan = min(alive, key=lambda t: t[:2])
-    return plan, cost
+    cost, _, outcome = min(alive, key=lambda t: t[:2])
+    return outcome, cost
 
 
 def plan_drawings(
@@ -152,13 +152,15 @@ def plan_drawings(
         found = cheapest_plan(run, best.variant, pid)
         if found is None:
             continue
-        plan, cost = found
+        outcome, cost = found
         problem = problem_set.problem(pid)
         j = best.problems.index(pid)
-        hands = "one hand" if plan.one_hand else "two hands"
+        hands = "one hand" if outcome.plan.one_hand else "two hands"
+        mirror = ", hands swapped: its own assignment is infeasible" if outcome.mirrored else ""
         caption = (
-            f"Problem {pid}: cheapest plan of `{best.variant}` ({hands}, cost {cost:g}); "
+            f"Problem {pid}: cheapest plan of `{best.variant}` ({hands}, cost {cost:g}{mirror}); "
             f"{first} data {best.observed[j]:.3f}, fitted P(one hand) {best.predicted[j]:.3f}"
         )
-        out[pid] = (caption, plan_figure(execute(plan, problem), problem))
+        motion = executed_motion(problem, outcome, run.variant(best.variant).execution)
+        out[pid] = (caption, plan_figure(motion, problem))
     return out

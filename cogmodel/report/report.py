@@ -34,7 +34,8 @@ SCATTER_PNG = "fig_scatter.png"
 PLAN_PNG = "fig_plan_{problem}.png"
 
 
-def write_csv(df: pd.DataFrame, path: Path) -> Path:
+def write_frame(path: Path, df: pd.DataFrame) -> Path:
+    """Write a report table as CSV (floats as :data:`CSV_FLOAT`), atomically."""
     return atomic_write(path, df.to_csv(index=False, float_format=CSV_FLOAT, lineterminator="\n"))
 
 
@@ -205,10 +206,10 @@ def write_report(
     """
     out = Path(out_dir)
     written = [
-        write_csv(analysis.fits_table(), out / FITS_CSV),
-        write_csv(analysis.comparisons_table(), out / COMPARISONS_CSV),
-        write_csv(analysis.human_table(), out / HUMAN_CSV),
-        write_csv(analysis.predictions_table(), out / FITTED_CSV),
+        write_frame(out / FITS_CSV, analysis.fits_table()),
+        write_frame(out / COMPARISONS_CSV, analysis.comparisons_table()),
+        write_frame(out / HUMAN_CSV, analysis.human_table()),
+        write_frame(out / FITTED_CSV, analysis.predictions_table()),
         save_figure(problem_bars(analysis), out / PROBLEMS_PNG),
         save_figure(scatter_grid(analysis), out / SCATTER_PNG),
     ]

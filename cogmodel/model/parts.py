@@ -1,0 +1,129 @@
+"""The parts that decide which plans a variant considers and how they are executed.
+
+Plan set (the planner's options), physics (engine and stability statistic) and body (robot and
+geometric solver): frozen values that hold all of their settings, so a variant carries
+everything its outcomes depend on and nothing travels beside it. Their pair
+:class:`Execution` (physics, body) is what the rollout reads; variants that share a plan set and
+an execution share their plan outcomes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+from cogmodel.geometry import GeometrySettings, RobotSpec
+from cogmodel.physics import DART, Engine, StabilityResult, StabilitySettings, check_stability
+from cogmodel.scene import Problem, Scene
+from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
+
+PLAN_SETS: tuple[str, ...] = ("efficient", "all")
+
+
+@dataclass(frozen=True)
+class PlanSet:
+    """Which symbolic solutions a variant considers, and how the planner finds them.
+
+    ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
+    ``seed``, ``fix_rule`` and ``max_extra_moves`` are passed to :func:`cogmodel.symbolic.solve`.
+
+    ``max_extra_moves`` bounds every problem's one-hand and two-hand solutions at the same
+    distance from the shortest solution of their class (default 2: one extra Grasp+Place
+    detour). The paper's rule alone ("raise the
+    length bound until no new unique solution appears") does not terminate on our state space for
+    the tower problems: solution counts grow with every extra detour, mostly two-hand ones, into
+    the tens of thousands, so a budget would cut each problem at a different length. ``None``
+    restores the unbounded rule, guarded by the planner's budget.
+    """
+
+    which: Literal["efficient", "all"] = "efficient"
+    method: Literal["enumerate", "mcts"] = "enumerate"
+    seed: int = 0
+    fix_rule: Literal["final", "relative"] = "final"
+    max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES
+
+    def __post_init__(self) -> None:
+        if self.which not in PLAN_SETS:
+            raise ValueError(f"plan set must be one of {PLAN_SETS}, got {self.which!r}")
+
+    def solve(self, problem: Problem) -> SolutionSet:
+        return solve(
+            problem,
+            plan_set=self.which,
+            method=self.method,
+            seed=self.seed,
+            fix_rule=self.fix_rule,
+            max_extra_moves=self.max_extra_moves,
+        )
+
+
+@dataclass(frozen=True)
+class Physics:
+    """How a plan's intermediate configurations are checked: an engine (:data:`DART`, the
+    paper's; :data:`PYMUNK`, the 2D ablation; or None, the symbolic variants' "no check") and the
+    stability statistic's settings (threshold, duration, burn-in: the paper's by default)."""
+
+    engine: Engine | None = DART
+    stability: StabilitySettings = field(default_factory=StabilitySettings)
+
+    def __post_init__(self) -> None:
+        if self.engine is not None and not callable(getattr(self.engine, "simulation", None)):
+            raise ValueError(
+                "Physics.engine must be an engine (cogmodel.physics.DART, PYMUNK) or None, "
+                f"got {self.engine!r}"
+            )
+
+    @property
+    def name(self) -> str:
+        """The engine's name, or ``none``: the label reports and ``solutions.csv`` use."""
+        return NO_ENGINE if self.engine is None else self.engine.name
+
+    def check(self, scene: Scene, held: frozenset[str]) -> StabilityResult:
+        """The configuration's verdict, simulated on to rest if it falls (the settled poses)."""
+        if self.engine is None:
+            raise ValueError("Physics(engine=None) checks nothing")
+        return check_stability(
+            scene, engine=self.engine, held=held, settle=True, settings=self.stability
+        )
+
+
+#: The label of :class:`Physics` without an engine.
+NO_ENGINE = "none"
+#: No physics check (the symbolic variants).
+NO_PHYSICS = Physics(engine=None)
+
+
+@dataclass(frozen=True)
+class Body:
+    """The body that executes plans: the robot, its geometric solver's settings, and whether it
+    may execute a plan's mirror image.
+
+    ``mirror_if_infeasible``: a plan says which hand does what only up to a mirror image (the
+    planner keeps one of each pair), and a person uses whichever assignment the body can do. So
+    when the body cannot execute the plan's own assignment, its mirror image (for a one-hand
+    plan: the other hand) is executed instead, and the outcome records ``mirrored``.
+
+    The geometric solver builds one robot per process from the default :class:`RobotSpec`, so
+    other dimensions are refused here rather than silently ignored.
+    """
+
+    robot: RobotSpec = field(default_factory=RobotSpec)
+    geometry: GeometrySettings = field(default_factory=GeometrySettings)
+    mirror_if_infeasible: bool = True
+
+    def __post_init__(self) -> None:
+        if self.robot != RobotSpec():
+            raise ValueError("Body.robot: the geometric solver supports only the default RobotSpec")
+
+
+@dataclass(frozen=True)
+class Execution:
+    """How plans are executed: by which body (None: no geometry, the plans stay symbolic) and
+    checked by which physics. A physics check needs the geometric solution's configurations."""
+
+    physics: Physics = NO_PHYSICS
+    body: Body | None = None
+
+    def __post_init__(self) -> None:
+        if self.physics.engine is not None and self.body is None:
+            raise ValueError("a physics check needs the geometric solution's configurations")

@@ -1,0 +1,106 @@
+"""The run's own tables: every solution with its verdict, and P(one hand) per problem.
+
+``solutions.csv`` and ``predictions.csv`` are formatted here, from a :class:`ModelRun`, so the
+model layer computes and the report layer writes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from cogmodel.fileio import write_rows
+from cogmodel.model.choice import VariantPredictions
+from cogmodel.model.costs import FullCost
+from cogmodel.model.predict import ModelRun
+
+SOLUTIONS_CSV = "solutions.csv"
+PREDICTIONS_CSV = "predictions.csv"
+SOLUTION_COLUMNS = (
+    "problem",
+    "variant",
+    "solution",
+    "hands",
+    "s",
+    "f",
+    "effort",
+    "cost",
+    "survived",
+    "stable",
+    "recoverable_falls",
+    "fall_times",
+    "reason",
+    "mirrored",
+    "plan",
+)
+PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
+
+
+def solution_rows(run: ModelRun) -> list[dict[str, object]]:
+    """One row per problem x variant x solution (discarded ones included, with the reason).
+
+    ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
+    ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
+    geometrically infeasible).
+    """
+    rows: list[dict[str, object]] = []
+    f_cost = FullCost()
+    for v in run.variants:
+        for i in run.problems:
+            for j, o in enumerate(run.outcomes[i][v.plan_set, v.execution]):
+                rows.append(
+                    {
+                        "problem": i,
+                        "variant": v.name,
+                        "solution": j,
+                        "hands": len(o.plan.hands),
+                        "s": o.plan.makespan,
+                        "f": f_cost(o),
+                        "effort": "" if o.effort is None else f"{o.effort:.6g}",
+                        "cost": f"{v.cost(o):.6g}" if o.survived else "",
+                        "survived": o.survived,
+                        "stable": "" if v.physics.engine is None else o.survived,
+                        "recoverable_falls": o.recoverable_falls,
+                        "fall_times": " ".join(map(str, o.falls)),
+                        "reason": o.reason or "",
+                        "mirrored": o.mirrored,
+                        "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
+                    }
+                )
+    return rows
+
+
+def prediction_rows(
+    predictions: dict[str, VariantPredictions], betas: Sequence[float]
+) -> list[dict[str, object]]:
+    rows: list[dict[str, object]] = []
+    b = np.asarray(betas, dtype=float)
+    for vp in predictions.values():
+        p = vp.p_one(b)
+        n_one, n_two = vp.n_one_hand(), vp.n_two_hand()
+        for j, problem in enumerate(vp.problems):
+            for k, beta in enumerate(b):
+                rows.append(
+                    {
+                        "problem": problem,
+                        "variant": vp.variant,
+                        "beta": f"{beta:g}",
+                        "p_one_hand": f"{p[k, j]:.6f}",
+                        "n_one_hand": int(n_one[j]),
+                        "n_two_hand": int(n_two[j]),
+                    }
+                )
+    return rows
+
+
+def write_run_tables(run: ModelRun, out: Path, betas: Mapping[str, Sequence[float]]) -> list[Path]:
+    """predictions.csv (each variant at its ``betas``) and solutions.csv, in ``out``."""
+    rows = []
+    for name, vp in run.predictions.items():
+        rows += prediction_rows({name: vp}, betas[name])
+    return [
+        write_rows(out / PREDICTIONS_CSV, PREDICTION_COLUMNS, rows),
+        write_rows(out / SOLUTIONS_CSV, SOLUTION_COLUMNS, solution_rows(run)),
+    ]
