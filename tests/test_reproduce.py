@@ -205,3 +205,53 @@ def test_bad_data_is_a_clear_error_before_computing(experiment, capsys, mutate, 
     assert "Traceback" not in err
     assert not (tmp / "out").exists()  # nothing computed, nothing written
     assert not (tmp / "cache").exists()
+
+
+CUSTOM = '''
+from cogmodel.variants import SYMBOLIC_EFFICIENT, MeanRule
+
+VARIANTS = [SYMBOLIC_EFFICIENT.swap("symbolic-efficient-mean", choice=MeanRule())]
+'''
+
+
+def test_a_variant_file_gets_the_whole_report_beside_the_presets(experiment):
+    problems, data, tmp = experiment
+    variants = tmp / "mine.py"
+    variants.write_text(CUSTOM)
+    out = tmp / "custom"
+    assert reproduce(problems, data, out, tmp / "cache", "--variant-file", str(variants)) == 0
+    fits = pd.read_csv(out / "fits.csv")
+    assert set(fits["variant"]) == {"symbolic-efficient", "symbolic-efficient-mean"}
+    solutions = pd.read_csv(out / "solutions.csv")
+    assert "symbolic-efficient-mean" in set(solutions["variant"])
+    report = (out / "report.md").read_text()
+    assert "symbolic-efficient-mean" in report and "--variant-file" in report
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("VARIANTS = [", "SyntaxError"),
+        ("import nothing_here\nVARIANTS = []", "ModuleNotFoundError at line 1"),
+        ("X = 1", "defines no VARIANTS"),
+        ("VARIANTS = []", "non-empty list"),
+        ("VARIANTS = ['full']", "VARIANTS[0] is a str"),
+        (
+            "from cogmodel.variants import FULL\nVARIANTS = [FULL, FULL.swap('full')]",
+            "names full more than once",
+        ),
+        (
+            "from cogmodel.variants import FULL, MeanRule\n"
+            "VARIANTS = [FULL.swap('full', choice=MeanRule())]",
+            "has the name of a preset",
+        ),
+    ],
+)
+def test_a_bad_variant_file_is_one_line_naming_it(experiment, capsys, text, message):
+    problems, data, tmp = experiment
+    variants = tmp / "bad.py"
+    variants.write_text(text)
+    code = reproduce(problems, data, tmp / "out", tmp / "cache", "--variant-file", str(variants))
+    err = capsys.readouterr().err.strip()
+    assert code == 2 and message in err and str(variants) in err and "\n" not in err
+    assert not (tmp / "out").exists()  # checked before anything is computed

@@ -41,13 +41,13 @@ def selected_variants(args: argparse.Namespace) -> list:
     from cogmodel.model.variants import PRESETS, preset
 
     custom = list(load_variant_file(args.variant_file)) if args.variant_file else []
-    names = args.variants or ([] if custom else list(PRESETS))
-    variants = [preset(name) for name in dict.fromkeys(names)] + custom
-    seen: set[str] = set()
-    for v in variants:
-        if v.name in seen:
+    for v in custom:
+        if v.name in PRESETS and v != PRESETS[v.name]:
             raise CogmodelError(
-                f"{args.variant_file}: variant {v.name!r} has the name of a preset; rename it"
+                f"{args.variant_file}: variant {v.name!r} has the name of a preset but other "
+                "parts; rename it"
             )
-        seen.add(v.name)
-    return variants
+    names = args.variants or ([] if custom else list(PRESETS))
+    presets = [preset(name) for name in dict.fromkeys(names)]
+    # a custom variant named like a selected preset is that preset (checked above): once
+    return presets + [v for v in custom if v.name not in names]
