@@ -32,11 +32,7 @@ class Dart:
     """DART in 3D, the paper's engine (its numerics: ``StabilitySettings.dart_*``)."""
 
     name: ClassVar[str] = "dart"
-
-    def simulation(
-        self, scene: Scene, held: frozenset[str], settings: StabilitySettings
-    ) -> Simulation:
-        return dart_simulation(scene, held, settings)
+    simulation = staticmethod(dart_simulation)
 
 
 @dataclass(frozen=True)
@@ -44,11 +40,7 @@ class Pymunk:
     """pymunk in the 2D plane of the blocks, the ablation (``StabilitySettings.pymunk_*``)."""
 
     name: ClassVar[str] = "pymunk"
-
-    def simulation(
-        self, scene: Scene, held: frozenset[str], settings: StabilitySettings
-    ) -> Simulation:
-        return PymunkSimulation(scene, held, settings)
+    simulation = staticmethod(PymunkSimulation)
 
 
 DART = Dart()
