@@ -13,10 +13,9 @@ import argparse
 
 from cogmodel.fitting import analyse
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
-from cogmodel.model.predict import predict
-from cogmodel.model.variants import PAPER_VARIANTS, PRESETS, preset
 from cogmodel.report.report import comparison_markdown, tests_markdown
 from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
+from cogmodel.variants import PAPER_VARIANTS, PRESETS, predict, preset
 
 
 def main() -> None:

@@ -17,7 +17,7 @@ import time
 import numpy as np
 
 from cogmodel.fitting import Observations, draw, fit, make_spec, refit
-from cogmodel.model.choice import SolutionCosts, SumRule, VariantPredictions
+from cogmodel.variants import SolutionCosts, SumRule, VariantPredictions
 
 
 def predictions(n_problems: int, seed: int = 0) -> VariantPredictions:

@@ -7,8 +7,8 @@ import pandas as pd
 import pytest
 
 from cogmodel.fitting import COMPARISON_COLUMNS, FIT_COLUMNS, Observations, analyse
-from cogmodel.model.choice import SolutionCosts, SumRule, VariantPredictions
 from cogmodel.report.report import fmt_p, write_report
+from cogmodel.variants import SolutionCosts, SumRule, VariantPredictions
 
 N = 12
 

@@ -207,11 +207,11 @@ def test_bad_data_is_a_clear_error_before_computing(experiment, capsys, mutate, 
     assert not (tmp / "cache").exists()
 
 
-CUSTOM = '''
+CUSTOM = """
 from cogmodel.variants import SYMBOLIC_EFFICIENT, MeanRule
 
 VARIANTS = [SYMBOLIC_EFFICIENT.swap("symbolic-efficient-mean", choice=MeanRule())]
-'''
+"""
 
 
 def test_a_variant_file_gets_the_whole_report_beside_the_presets(experiment):
