@@ -12,9 +12,12 @@ from hypothesis import strategies as st
 from cogmodel.scene import Block, Pose, Problem, Scene
 from cogmodel.symbolic import (
     FIXED,
+    HANDS,
     Budget,
     Move,
     PlanningError,
+    Resting,
+    Status,
     applicable,
     apply,
     canonical,
@@ -36,7 +39,7 @@ from cogmodel.symbolic.examples import (
 )
 from cogmodel.symbolic.state import symmetric_key
 
-L, R = "handL", "handR"
+L, R = HANDS
 
 
 def grasp(obj: str, hand: str) -> Move:
@@ -175,7 +178,7 @@ def test_placing_onto_a_block_the_other_hands_grasp_knocks_is_strict(
     the other hand at the same timestamp would land before or after the knock, depending on the
     order -- so the two are strictly ordered, as in the sequence."""
     w = _bridge_world(on_deck=onto == "W")
-    assert w.start[w.index["D"]] == ("r", ("P", "S"), 0)
+    assert w.start[w.index["D"]] == Resting(("P", "S"), Status.INITIAL)
     pull, put = grasp("P", L), place("Y", onto, R)
     first, second = (put, pull) if place_first else (pull, put)
     plan = schedule(w, [grasp("Y", R), place("Q", "table", L), first, second])

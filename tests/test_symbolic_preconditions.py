@@ -10,9 +10,12 @@ import pytest
 
 from cogmodel.scene import DEFAULT_PROBLEMS, Block, Pose, Problem, Scene, load_problems
 from cogmodel.symbolic import (
+    HANDS,
+    Held,
     Move,
     Plan,
     PlanningError,
+    Status,
     apply,
     legal_moves,
     solve,
@@ -21,7 +24,7 @@ from cogmodel.symbolic import (
 )
 from cogmodel.symbolic.state import known_angle
 
-L, R = "handL", "handR"
+L, R = HANDS
 LYING = math.pi / 2
 paper = pytest.mark.skipif(not DEFAULT_PROBLEMS.exists(), reason="no problems/paper.toml")
 
@@ -114,7 +117,7 @@ def test_mid_plan_state_knows_the_held_blocks_angle() -> None:
 
     p = lying_stack((block("A", 0.125, 0.05),))
     w = world_from_scene(p.initial, p.target, held={R: "A"})
-    assert w.start[w.index["A"]] == ("h", 1, 0)
+    assert w.start[w.index["A"]] == Held(1, Status.INITIAL)
     assert "would turn with it" in (why_not(w, w.start, fix("A", "table", R)) or "")
     assert why_not(w, w.start, fix("A", "table", L)) == "handL does not hold A"
 
@@ -160,7 +163,7 @@ def test_a_disturbed_block_carries_nothing_and_may_still_be_a_support() -> None:
     w = world(leaning_pair(r_x=-0.25))
     state = run(w, [grasp("R"), place("R", "table"), grasp("Y")])
     b = w.index["B"]
-    assert state[b][2] == 3 and known_angle(w, state, b) is None
+    assert state[b].status == Status.UNKNOWN and known_angle(w, state, b) is None
     assert why_not(w, state, place("Y", "B")) is None
     state = run(w, [grasp("R"), place("R", "table"), grasp("Y"), place("Y", "B"), grasp("B")])
     assert why_not(w, state, fix("B", "table")) == (

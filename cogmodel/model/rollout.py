@@ -15,7 +15,6 @@ each distinct segment and configuration is computed once for all plans, plan set
 
 from __future__ import annotations
 
-import itertools
 import math
 from dataclasses import dataclass, field, replace
 
@@ -32,20 +31,11 @@ from cogmodel.geometry.motion import (
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.physics import StabilityResult, StabilitySettings, check_stability
 from cogmodel.scene import Problem, Scene
+from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
-from cogmodel.symbolic.schedule import mirrored
-from cogmodel.symbolic.state import (
-    FIXED,
-    FixRule,
-    State,
-    World,
-    apply,
-    held_by,
-    is_goal,
-    why_not,
-    world,
-    world_from_scene,
-)
+from cogmodel.symbolic.schedule import apply_timestamp, mirrored
+from cogmodel.symbolic.state import FIXED, held_by, is_goal
+from cogmodel.symbolic.world import World, world, world_from_scene
 
 #: "No physics": configurations are not checked (the symbolic variants, or effort alone).
 NO_PHYSICS = "none"
@@ -84,26 +74,6 @@ def _code() -> str:
     )
 
 
-def _apply_timestamp(w: World, state: State, moves: tuple[Move, ...]) -> tuple[State, str | None]:
-    """Apply one timestamp's concurrent moves in some order that works (None: some order did).
-
-    Concurrent moves can enable each other (Fix(Y, B) and Fix(R, Y) at the same t), so the first
-    order in which every move applies is taken.
-    """
-    first_reason = ""
-    for order in itertools.permutations(moves):
-        s = state
-        for move in order:
-            reason = why_not(w, s, move)
-            if reason is not None:
-                first_reason = first_reason or f"{move} fails: {reason}"
-                break
-            s, _ = apply(w, s, move)
-        else:
-            return s, None
-    return state, first_reason
-
-
 def rest_of_plan_fails(
     problem: Problem, settled: Scene, plan: Plan, t: int, w: World | None = None
 ) -> str | None:
@@ -116,7 +86,7 @@ def rest_of_plan_fails(
     w = w or world(problem)
     state = w.start
     for k in range(1, t + 1):
-        state, reason = _apply_timestamp(w, state, plan.at(k))
+        state, reason = apply_timestamp(w, state, plan.at(k))
         if reason is not None:
             raise ValueError(f"problem {problem.id}: the plan does not apply at t={k}: {reason}")
     held = {h: w.names[i] for k, h in enumerate(w.hands) if (i := held_by(state, k)) is not None}
@@ -127,7 +97,7 @@ def rest_of_plan_fails(
         return str(exc)
     state = w2.start
     for k in range(t + 1, plan.makespan + 1):
-        state, reason = _apply_timestamp(w2, state, plan.at(k))
+        state, reason = apply_timestamp(w2, state, plan.at(k))
         if reason is not None:
             return f"then at t={k} {reason}"
     return None if is_goal(state) else "the plan ends short of the target"

@@ -10,8 +10,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Literal
 
+from cogmodel.symbolic.names import HANDS
+
 MoveKind = Literal["grasp", "place", "fix"]
-HANDS: tuple[str, ...] = ("handL", "handR")
 
 
 @dataclass(frozen=True, order=True)

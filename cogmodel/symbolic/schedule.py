@@ -34,30 +34,32 @@ import itertools
 from collections.abc import Iterable, Mapping
 
 from cogmodel.scene import TABLE
+from cogmodel.symbolic.names import HANDS
 from cogmodel.symbolic.plan import Move, Plan, Step
+from cogmodel.symbolic.rules import apply_unchecked, why_not
 from cogmodel.symbolic.state import (
-    FIXED,
     Entry,
-    PlanningError,
+    Resting,
     State,
-    World,
-    apply_unchecked,
     occupies,
-    why_not,
+    occupies_on_support,
+    relative_base,
+    rests_on,
 )
+from cogmodel.symbolic.world import PlanningError, World
 
 
 def _frees(w: World, pre: Entry, z: int, later: Move) -> bool:
     """Whether grasping block z (in entry ``pre``) frees the place the later Place/Fix uses."""
-    if pre[0] != "r":
+    if not isinstance(pre, Resting):
         return False  # a fixed passenger only leaves the top of the block it rides on
     obj = w.index[later.obj]
     if later.kind == "fix":
-        base = w.single_support(obj) if w.fix_rule == "relative" else None
-        if base is not None and w.names[base] in pre[1]:
-            return pre[2] >= 2 or (z, obj) in w.rel_conflicts
+        base = relative_base(w, obj)
+        if base is not None and w.names[base] in pre.supports:
+            return occupies_on_support(w, pre, z, obj)
         return occupies(w, pre, z, obj)
-    return later.support != TABLE and later.support in pre[1]
+    return later.support != TABLE and later.support in pre.supports
 
 
 class Scheduler:
@@ -126,52 +128,80 @@ def schedule(w: World, moves: Iterable[Move]) -> Plan:
     return scheduler.plan()
 
 
+def timestamp_order(
+    w: World, state: State, moves: Iterable[Move], prefer_faithful: bool = False
+) -> tuple[tuple[Move, ...] | None, State, str | None]:
+    """The one rule for executing a timestamp's concurrent moves one at a time from ``state``.
+
+    Concurrent moves can enable each other (Fix(Y, B) before Fix(R, Y) in Fig. 3B), so the orders
+    are tried in turn and the first in which each move applies is taken. With
+    ``prefer_faithful``, an order that also reproduces the moves' passengers and disturbs no block
+    another move of the timestamp handles (Grasp(B) off a bridge pier before Grasp(pier)) is
+    taken before it. Returns (the order, the state after it, None), or, when no order applies,
+    (None, ``state``, why the first order fails)."""
+    moves = tuple(moves)
+    handled = {b for m in moves for b in (m.obj, *m.carried)}
+    first: tuple[tuple[Move, ...], State] | None = None
+    first_reason: str | None = None
+    for order in itertools.permutations(moves):
+        trial, faithful, reason = state, True, None
+        for move in order:
+            why = why_not(w, trial, move)
+            if why is not None:
+                reason = f"{move} fails: {why}"
+                break
+            after, full = apply_unchecked(w, trial, move)
+            if prefer_faithful:
+                own = {move.obj, *full.carried}
+                changed = {w.names[j] for j in range(len(after)) if after[j] != trial[j]}
+                faithful &= full.carried == move.carried and not (changed - own) & handled
+            trial = after
+        if reason is not None:
+            first_reason = first_reason or reason
+            continue
+        if faithful or not prefer_faithful:
+            return order, trial, None
+        if first is None:
+            first = (order, trial)
+    if first is not None:
+        return first[0], first[1], None
+    return None, state, first_reason
+
+
+def apply_timestamp(w: World, state: State, moves: Iterable[Move]) -> tuple[State, str | None]:
+    """The state after one timestamp's concurrent moves, taken in the first order in which each
+    applies (see :func:`timestamp_order`); if none does, ``state`` and why the first order
+    fails."""
+    _, after, reason = timestamp_order(w, state, moves)
+    return after, reason
+
+
 def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
     """A move order that executes the plan one move at a time from ``state`` (default: the
-    world's start). Within a timestamp the moves go in an order in which each applies, the
-    enabling move first (Fix(Y, B) before Fix(R, Y) in Fig. 3B); among such orders, one that
-    reproduces the plan's passengers and disturbs no block another move of that timestamp handles
-    (Grasp(B) off a bridge pier before Grasp(pier)) is preferred. Raises if no order applies --
-    after a fall, that is how a caller learns that the rest of a plan no longer applies."""
+    world's start): per timestamp, a faithful order of :func:`timestamp_order`. Raises if no
+    order applies -- after a fall, that is how a caller learns that the rest of a plan no longer
+    applies."""
     state = w.start if state is None else state
     out: list[Move] = []
     for t in sorted({s.t for s in plan.steps}):
         moves = plan.at(t)
-        handled = {b for m in moves for b in (m.obj, *m.carried)}
-        fallback = None
-        for order in itertools.permutations(moves):
-            trial, valid, faithful = state, True, True
-            for move in order:
-                if why_not(w, trial, move) is not None:
-                    valid = False
-                    break
-                after, full = apply_unchecked(w, trial, move)
-                own = {move.obj, *full.carried}
-                changed = {w.names[j] for j in range(len(after)) if after[j] != trial[j]}
-                faithful &= full.carried == move.carried and not (changed - own) & handled
-                trial = after
-            if valid and faithful:
-                fallback = (order, trial)
-                break
-            if valid and fallback is None:
-                fallback = (order, trial)
-        if fallback is None:
+        order, state, _ = timestamp_order(w, state, moves, prefer_faithful=True)
+        if order is None:
             text = ", ".join(str(m) for m in moves)
             raise PlanningError(f"plan step t={t} ({text}) does not apply in any order")
-        out.extend(fallback[0])
-        state = fallback[1]
+        out.extend(order)
     return out
 
 
 def _below(w: World, state: State, i: int) -> frozenset[str]:
-    """The blocks block i rests on, transitively."""
+    """The blocks block i rests on, transitively (a fixed block's target supports left out)."""
     out: set[str] = set()
     todo = [i]
     while todo:
         e = state[todo.pop()]
-        if e[0] != "r":
+        if not isinstance(e, Resting):
             continue
-        for s in e[1]:
+        for s in e.supports:
             if s != TABLE and s not in out:
                 out.add(s)
                 todo.append(w.index[s])
@@ -184,9 +214,8 @@ def _shaken(w: World, state: State, disturbed: frozenset[str]) -> frozenset[str]
     grew = bool(out)
     while grew:
         grew = False
-        for j, e in enumerate(state):
-            on = w.target_supports[j] if e == FIXED else e[1] if e[0] == "r" else ()
-            if w.names[j] not in out and out & set(on):
+        for j in range(len(state)):
+            if w.names[j] not in out and out & set(rests_on(w, state, j)):
                 out.add(w.names[j])
                 grew = True
     return frozenset(out)
@@ -233,6 +262,6 @@ def canonical(plan: Plan, hands: tuple[str, ...]) -> Plan:
     return relabel(plan, dict(zip(first, hands, strict=False)), hands)
 
 
-def mirrored(plan: Plan, hands: tuple[str, str] = ("handL", "handR")) -> Plan:
+def mirrored(plan: Plan, hands: tuple[str, ...] = HANDS) -> Plan:
     """The same plan with the two hands swapped."""
     return relabel(plan, {hands[0]: hands[1], hands[1]: hands[0]}, hands)

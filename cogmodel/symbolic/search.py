@@ -39,21 +39,12 @@ from functools import lru_cache
 from typing import Literal
 
 from cogmodel.scene import Problem
-from cogmodel.symbolic.plan import HANDS, Move, Plan
+from cogmodel.symbolic.names import HANDS, PLAN_SETS, FixRule, PlanSet
+from cogmodel.symbolic.plan import Move, Plan
+from cogmodel.symbolic.rules import apply_unchecked, legal_moves
 from cogmodel.symbolic.schedule import Scheduler, canonical, schedule
-from cogmodel.symbolic.state import (
-    PLAN_SETS,
-    FixRule,
-    PlanningError,
-    PlanSet,
-    State,
-    World,
-    apply_unchecked,
-    is_goal,
-    legal_moves,
-    symmetric_key,
-    world,
-)
+from cogmodel.symbolic.state import State, is_goal, symmetric_key
+from cogmodel.symbolic.world import PlanningError, World, world
 
 Method = Literal["enumerate", "mcts"]
 
@@ -168,6 +159,7 @@ def enumerate_solutions(
     one-hand plans are never cut because a shorter two-hand plan exists. A class that does not
     exist (one block to move: no two-hand plan) leaves the paper's rule to end the search.
     ``classes`` (default: both, or one-hand only for a one-hand world) are the classes kept."""
+    # Long by exception: the bound loop and its depth-first search share the counters and budget.
     if classes is None:
         classes = (True, False) if len(w.hands) > 1 else (True,)
     t0 = time.perf_counter()
@@ -310,6 +302,7 @@ def mcts_solutions(
     fix_bias: float = 0.5,
 ) -> tuple[list[Plan], SearchStats]:
     """UCT search; returns every distinct solution met in the tree or in roll-outs."""
+    # Long by exception: one iteration's four UCT phases share the path, moves and trail.
     rng = random.Random(seed)
     t0 = time.perf_counter()
     graph = _Graph(w, plan_set)
@@ -427,7 +420,7 @@ def solve(
     """The solution set of a problem (cached in memory by the problem's content and settings).
 
     ``fix_rule``: ``final`` (default; Fix only onto final supports) or ``relative`` (the paper's
-    reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.state`). ``max_extra_moves``: enumeration
+    reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.rules`). ``max_extra_moves``: enumeration
     only; see :func:`enumerate_solutions`."""
     if plan_set not in PLAN_SETS:
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
