@@ -15,9 +15,9 @@ from typing import Literal
 from cogmodel.geometry import GeometrySettings, RobotSpec
 from cogmodel.physics import DART, Engine, StabilityResult, StabilitySettings, check_stability
 from cogmodel.scene import Problem, Scene
+from cogmodel.symbolic.names import FIX_RULES, PLAN_SETS, FixRule
+from cogmodel.symbolic.names import PlanSet as PlanSetName
 from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
-
-PLAN_SETS: tuple[str, ...] = ("efficient", "all")
 
 
 @dataclass(frozen=True)
@@ -36,15 +36,17 @@ class PlanSet:
     restores the unbounded rule, guarded by the planner's budget.
     """
 
-    which: Literal["efficient", "all"] = "efficient"
+    which: PlanSetName = "efficient"
     method: Literal["enumerate", "mcts"] = "enumerate"
     seed: int = 0
-    fix_rule: Literal["final", "relative"] = "final"
+    fix_rule: FixRule = "final"
     max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES
 
     def __post_init__(self) -> None:
         if self.which not in PLAN_SETS:
             raise ValueError(f"plan set must be one of {PLAN_SETS}, got {self.which!r}")
+        if self.fix_rule not in FIX_RULES:
+            raise ValueError(f"fix rule must be one of {FIX_RULES}, got {self.fix_rule!r}")
 
     def solve(self, problem: Problem) -> SolutionSet:
         return solve(
