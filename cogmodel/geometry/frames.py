@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from cogmodel.geometry.robot import hand_rotation
-from cogmodel.scene import Block, Pose
+from cogmodel.scene import Pose
 
 
 def compose(a: Pose, b: Pose) -> Pose:
@@ -51,8 +51,3 @@ def planar_hand(position: np.ndarray, rotation: np.ndarray) -> Pose:
 def wrap(angle: float) -> float:
     """The angle in (-pi, pi]."""
     return math.remainder(angle, 2 * math.pi)
-
-
-def block_corners(block: Block, pose: Pose) -> np.ndarray:
-    """The block's four corners at ``pose`` (counter-clockwise), shape (4, 2)."""
-    return block.moved(pose).corners()

@@ -1249,11 +1249,4 @@ def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
     return Segment(ok, reason, Q, hands, blocks, iterations, seconds, effort, work)
 
 
-def hand_clearance_path(seg: Segment, arm: str) -> np.ndarray:
-    """Palm centres (x, z) of an arm along a segment (for checks and drawings)."""
-    f = robot().spec.finger[0]
-    h = seg.hands[arm]
-    return np.stack([h[:, 0] - f * np.sin(h[:, 2]), h[:, 1] + f * np.cos(h[:, 2])], axis=1)
-
-
 __all__ = ["ArmMotion", "Segment", "SegmentSpec", "TrajectorySettings", "solve_segment"]
