@@ -349,6 +349,7 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
     import cvxpy as cp
 
     from cogmodel.geometry import qp, trajectory
+    from cogmodel.geometry.trajectory import program
     from cogmodel.scene import load_problems
 
     problem = load_problems().problem(17)
@@ -356,7 +357,7 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
     plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
     trajectory.solve_segment.cache_clear()
     checked = set()
-    solve = trajectory._Program.solve
+    solve = program.Program.solve
 
     def checking(self, elastic: bool = False) -> str:
         status = solve(self, elastic)
@@ -373,7 +374,7 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
             checked.add(elastic)
         return status
 
-    monkeypatch.setattr(trajectory._Program, "solve", checking)
+    monkeypatch.setattr(program.Program, "solve", checking)
     assert execute(plan, problem).feasible
     assert checked == {False, True}
 
@@ -382,6 +383,9 @@ def _first_guess(monkeypatch, problem, plan):
     """The segment of the plan's second timestamp (recorded as it is solved) and its first
     initial guess."""
     from cogmodel.geometry import motion, trajectory
+    from cogmodel.geometry.collision import Obstacle
+    from cogmodel.geometry.trajectory.contacts import cross_windows, pair_windows
+    from cogmodel.geometry.trajectory.guesses import initial_guesses
 
     specs = []
 
@@ -394,21 +398,21 @@ def _first_guess(monkeypatch, problem, plan):
     advance(state, plan.at(2), problem)
     monkeypatch.undo()
     spec = specs[0]
-    obstacles = [trajectory.Obstacle(b.name, b.corners()) for b in spec.obstacles]
-    windows = trajectory._pair_windows(spec), trajectory._cross_windows(spec)[0]
-    return spec, next(trajectory._guesses(spec, obstacles, *windows))
+    obstacles = [Obstacle(b.name, b.corners()) for b in spec.obstacles]
+    windows = pair_windows(spec), cross_windows(spec)[0]
+    return spec, next(initial_guesses(spec, obstacles, *windows))
 
 
 def _guess_ranges(monkeypatch, problem, plan, names, axis):
     """(low, high) along x (axis 0) or z (axis 1) of the named held blocks at the via step of
     the initial guess of the plan's second timestamp."""
-    from cogmodel.geometry import trajectory
+    from cogmodel.geometry.trajectory.arm_path import ArmPath
 
     spec, guess = _first_guess(monkeypatch, problem, plan)
     via = spec.settings.steps // 2
     out = []
     for am in spec.arms:
-        path = trajectory._ArmPath(am, guess)
+        path = ArmPath(am, guess)
         for (block, _), corners in zip(am.held, path.corners, strict=True):
             if block.name in names:
                 out.append((corners[via, :, axis].min(), corners[via, :, axis].max()))
@@ -442,20 +446,20 @@ def test_of_two_loads_one_above_the_other_the_upper_one_passes_over_first(monkey
     """Problem 1, t=2: R and Y leave the table at once, R to another place on it, Y onto B. The
     planned guess collides, so one load passes over the other: Y, which ends above R, rather
     than R, which needs the smaller rise but would then have to come down past Y."""
-    from cogmodel.geometry import trajectory
+    from cogmodel.geometry.trajectory import guesses
     from cogmodel.scene import load_problems
 
     problem = load_problems().problem(1)
     first = [g("R", "handL"), g("Y", "handR")]
     plan = plan_of(problem, [first, [fix("R", "table", "handL"), place("Y", "B", "handR")]])
     options = []
-    passing = trajectory._passing_options
+    passing = guesses._passing_options
 
     def recording(*args):
         options[:] = passing(*args)
         return options
 
-    monkeypatch.setattr(trajectory, "_passing_options", recording)
+    monkeypatch.setattr(guesses, "_passing_options", recording)
     spec, _ = _first_guess(monkeypatch, problem, plan)
     assert [am.arm for am in spec.arms] == ["handL", "handR"]
     (_, left), (_, right) = options[0]
@@ -490,6 +494,8 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
     and wrists out of the block the other hand carries."""
     from cogmodel.geometry import motion, trajectory
     from cogmodel.geometry.collision import point_clearances
+    from cogmodel.geometry.trajectory import program
+    from cogmodel.geometry.trajectory.arm_path import ArmPath, probe_offsets
     from cogmodel.scene import load_problems
 
     problem = load_problems().problem(17)
@@ -497,7 +503,7 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
     plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
     trajectory.solve_segment.cache_clear()
     segments, forms = [], []
-    solve = trajectory._Program.solve
+    solve = program.Program.solve
 
     def recording_solve(self, elastic: bool = False) -> str:
         forms.append(elastic)
@@ -507,13 +513,13 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
         segments.append((spec, trajectory.solve_segment(spec)))
         return segments[-1][1]
 
-    monkeypatch.setattr(trajectory._Program, "solve", recording_solve)
+    monkeypatch.setattr(program.Program, "solve", recording_solve)
     monkeypatch.setattr(motion, "solve_segment", recording)
     assert execute(plan, problem).feasible
     assert any(forms)
     spec, seg = next((sp, sg) for sp, sg in segments if all(am.held for am in sp.arms))
-    paths = [trajectory._ArmPath(am, np.array(seg.q)) for am in spec.arms]
-    radii = np.array([radius for _, radius in trajectory._probe_offsets()])
+    paths = [ArmPath(am, np.array(seg.q)) for am in spec.arms]
+    radii = np.array([radius for _, radius in probe_offsets()])
     for a, b in ((0, 1), (1, 0)):
         for t in range(1, spec.settings.steps):
             gaps, _ = point_clearances(
@@ -562,7 +568,7 @@ def test_loads_at_one_height_do_not_swap_their_vertical_order():
     """Problem 31 lifts R and Y from the table (same height, their offset only the previous
     segment's numerical noise) into a tower: that is no vertical swap, whatever the noise's
     sign; a tower whose two blocks trade places is one."""
-    from cogmodel.geometry.trajectory import _order_reversed
+    from cogmodel.geometry.trajectory.guesses import _order_reversed
 
     for noise in (1e-7, -1e-7):
         assert not _order_reversed(np.array([-0.158, noise]), np.array([-0.002, -0.075]), 1)

@@ -1,0 +1,261 @@
+"""Collision and planarity rows of the program, linearised at an iterate, and the true
+violations of the constraints they stand for."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from cogmodel.geometry.trajectory.arm_path import Iterate, probe_offsets, skew
+from cogmodel.geometry.trajectory.segment import TrajectorySettings
+
+_ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
+_NEAREST = 2  # obstacles constrained per probe and step
+#: Bound of a void collision row (0 >= -1, with its elastic slack: dropped before Clarabel sees
+#: the program, see :func:`cogmodel.geometry.qp.reduce`).
+_VOID = -1.0
+
+
+def rows_per_arm(n_held: int, n_obstacles: int) -> int:
+    """Collision rows per step of one moving arm: the palm and wrist each against the nearest
+    obstacles (at most ``_NEAREST``) and the table; the fingertips against the table; each
+    held block's 4 corners against the nearest obstacles and the table. Only obstacles that
+    exist get rows: two loaded hands leave one block on the table, so rows for a second would
+    always be void (a quarter of that program's rows)."""
+    nearest = min(n_obstacles, _NEAREST)
+    return 2 * (nearest + 1) + 1 + 4 * n_held * (nearest + 1)
+
+
+def assemble(spec, it: Iterate, skips, pairs, cross, rows):
+    """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
+    h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
+    st = spec.settings
+    T = st.steps
+    n_arms = len(spec.arms)
+    n = 6 * n_arms
+    ts = np.arange(1, T)
+    nt = len(ts)
+    G = np.zeros((nt, rows, n))
+    h = np.full((nt, rows), _VOID)
+    P = np.zeros((nt, 2 * n_arms, n))
+    pv = np.zeros((nt, 2 * n_arms))
+    m = len(it.rects)
+    r = 0
+
+    def rows_from(jac: np.ndarray, normal: np.ndarray, gap: np.ndarray, margin, qa, sl, active):
+        """Fill row r: normal . (J dq) >= margin - gap, where active (else a void row)."""
+        nj = np.einsum("ti,tic->tc", normal, jac)
+        G[:, r, sl] = np.where(active[:, None], nj, 0.0)
+        h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), _VOID)
+
+    for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
+        sl = slice(6 * a, 6 * a + 6)
+        qa = path.qa[ts]
+        for i, (_, radius) in enumerate(probe_offsets()):
+            j2 = path.probe_j[ts, i][:, [0, 2]]
+            if m:
+                gaps = it.probe_gaps[a][ts, i]
+                normals = it.probe_normals[a][ts, i]
+                order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+                for slot in range(order.shape[1]):
+                    ob = order[:, slot]
+                    gap = gaps[np.arange(nt), ob]
+                    rows_from(
+                        j2,
+                        normals[np.arange(nt), ob],
+                        gap,
+                        st.clearance,
+                        qa,
+                        sl,
+                        gap < _ACTIVATION,
+                    )
+                    r += 1
+            # Above the table: z - J_z dq >= radius + clearance.
+            c_z = path.probes[ts, i, 2]
+            G[:, r, sl] = j2[:, 1]
+            h[:, r] = radius + st.clearance - c_z + np.einsum("tc,tc->t", j2[:, 1], qa)
+            r += 1
+        # The fingertips (at the grasp centre, either side of the image plane, so they pass the
+        # blocks in front and behind) stay above the table top: z + J_z dq >= 0.
+        tips_z = path.jl[ts, 2]
+        G[:, r, sl] = tips_z
+        h[:, r] = -path.p[ts, 2] + np.einsum("tc,tc->t", tips_z, qa)
+        r += 1
+        for b, (corners, cj) in enumerate(zip(path.corners, path.corner_j, strict=True)):
+            corners, cj = corners[ts], cj[ts]
+            skip = skips[a][b][ts]
+            gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
+            normals = it.held_normals[a][b][ts]
+            order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+            for slot in range(order.shape[1]):
+                ob = order[:, slot]
+                gap = gaps[np.arange(nt), ob]
+                normal = normals[np.arange(nt), ob]
+                support = np.einsum("tcj,tj->tc", it.rects[ob], normal).max(axis=1)
+                for c in range(4):
+                    # normal . corner >= support + tolerance, linearised.
+                    rows_from(
+                        cj[:, c],
+                        normal,
+                        np.einsum("tj,tj->t", normal, corners[:, c]) - support,
+                        st.tolerance,
+                        qa,
+                        sl,
+                        gap < _ACTIVATION,
+                    )
+                    r += 1
+            on_table = ~skip[:, m]
+            for c in range(4):
+                rows_from(
+                    cj[:, c], np.tile([0.0, 1.0], (nt, 1)), corners[:, c, 1], 0.0, qa, sl, on_table
+                )
+                r += 1
+        # Planarity of a loaded hand: the closing axis y_h stays on world y, so the held
+        # blocks stay in the image plane; linearised via d(y_h) = omega x y_h.
+        if am.held:
+            y_h = path.rot[ts, :, 1]
+            jw = -np.einsum("tij,tjc->tic", skew(y_h), path.ja[ts])[:, [0, 2]]
+            P[:, 2 * a : 2 * a + 2, sl] = jw
+            pv[:, 2 * a : 2 * a + 2] = np.einsum("tic,tc->ti", jw, qa) - y_h[:, [0, 2]]
+    # Blocks held by the two moving hands stay apart (unless they touch at that end).
+    if pairs:
+        flat = [
+            (6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))
+        ]
+        for (i, j), touch in pairs.items():
+            (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
+            s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
+            gap, nrm = it.pair_clearance((i, j))
+            gap, nrm = gap[ts], nrm[ts]
+            active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
+            cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
+            star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
+            cb_star = cb[np.arange(nt), star]
+            nb = np.einsum("tj,tjc->tc", nrm, jb[np.arange(nt), star])
+            ca, ja = p0.corners[b0][ts], p0.corner_j[b0][ts]
+            q0, q1 = p0.qa[ts], p1.qa[ts]
+            for c in range(4):
+                na = np.einsum("tj,tjc->tc", nrm, ja[:, c])
+                G[:, r, s0] = np.where(active[:, None], na, 0.0)
+                G[:, r, s1] = np.where(active[:, None], -nb, 0.0)
+                # Twice the margin of a single block's row: a pair row linearises both arms, so
+                # its linearisation error is about the sum of two.
+                value = (
+                    2 * st.tolerance
+                    - np.einsum("tj,tj->t", nrm, ca[:, c] - cb_star)
+                    + np.einsum("tc,tc->t", na, q0)
+                    - np.einsum("tc,tc->t", nb, q1)
+                )
+                h[:, r] = np.where(active, value, _VOID)
+                r += 1
+    # A palm or wrist stays out of the block the other moving hand holds: the probe and the
+    # block's point nearest it, each linearised in its own arm's joints.
+    for (a, i, b, j), touch in cross.items():
+        gap, nrm, nearest = (v[ts] for v in it.cross_clearance((a, i, b, j)))
+        active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
+        pa, pb = it.arms[a], it.arms[b]
+        grip = pb.p[ts]
+        offset = np.stack([nearest[:, 0], grip[:, 1], nearest[:, 1]], axis=1) - grip
+        jb = pb.point_jacobians(offset[:, None], ts)[:, 0][:, [0, 2]]
+        na = np.einsum("tj,tjc->tc", nrm, pa.probe_j[ts, i][:, [0, 2]])
+        nb = np.einsum("tj,tjc->tc", nrm, jb)
+        G[:, r, 6 * a : 6 * a + 6] = np.where(active[:, None], na, 0.0)
+        G[:, r, 6 * b : 6 * b + 6] = np.where(active[:, None], -nb, 0.0)
+        value = (
+            st.clearance
+            - gap
+            + np.einsum("tc,tc->t", na, pa.qa[ts])
+            - np.einsum("tc,tc->t", nb, pb.qa[ts])
+        )
+        h[:, r] = np.where(active, value, _VOID)
+        r += 1
+    # Palm separation: between the two moving palms, or from the idle one.
+    palm = [
+        (6 * a, path.probes[ts, 0], path.probe_j[ts, 0], path.qa[ts])
+        for a, path in enumerate(it.arms)
+    ]
+    others = [(None, np.broadcast_to(p, (nt, 3)), None, None) for p in it.idle_palms]
+    (o0, c0, j0, q0), (o1, c1, j1, q1) = (palm + others)[:2]
+    d = c0 - c1
+    dist = np.linalg.norm(d, axis=1)
+    nrm = d / np.maximum(dist, 1e-9)[:, None]
+    active = dist < st.separation + _ACTIVATION
+    n0 = np.einsum("ti,tic->tc", nrm, j0)
+    G[:, r, o0 : o0 + 6] = np.where(active[:, None], n0, 0.0)
+    value = st.separation - dist + np.einsum("tc,tc->t", n0, q0)
+    if o1 is not None:
+        n1 = np.einsum("ti,tic->tc", nrm, j1)
+        G[:, r, o1 : o1 + 6] = np.where(active[:, None], -n1, 0.0)
+        value = value - np.einsum("tc,tc->t", n1, q1)
+    h[:, r] = np.where(active, value, _VOID)
+    r += 1
+    assert r == rows, (r, rows)
+    return G, h, P, pv
+
+
+def _exempt_near_touch(
+    touch: tuple[bool, bool], ts: np.ndarray, st: TrajectorySettings
+) -> np.ndarray:
+    """Steps ``ts`` exempt from a row between two bodies that touch at the start (the first
+    ``k`` steps, while they part) or at the end (the last ``k``, while they meet)."""
+    k = st.waypoint_steps
+    return (touch[0] & (ts <= k)) | (touch[1] & (ts >= st.steps - k))
+
+
+def held_depths(spec, it: Iterate, pairs, cross):
+    """How far the two moving hands' loads reach into each other at steps 1..T-1 (-inf where
+    exempt): per pair of held blocks and per palm or wrist against the other hand's blocks,
+    (depths (T-1,), what collides)."""
+    ts = np.arange(1, spec.settings.steps)
+    flat = [block.name for am in spec.arms for block, _ in am.held]
+    found = []
+    for key, touch in [*pairs.items(), *cross.items()]:
+        exempt = _exempt_near_touch(touch, ts, spec.settings)
+        if len(key) == 2:
+            gap = it.pair_clearance(key)[0][ts]
+            what = f"held blocks {flat[key[0]]} and {flat[key[1]]} collide"
+        else:
+            a, i, b, j = key
+            gap = it.cross_clearance(key)[0][ts]
+            part = "palm" if i == 0 else "wrist"
+            what = f"{spec.arms[a].arm} {part} hits held block {spec.arms[b].held[j][0].name}"
+        found.append((np.where(exempt, -np.inf, -gap), what))
+    return found
+
+
+def violations(spec, it: Iterate, obstacles, skips, pairs, cross) -> tuple[float, str]:
+    """Largest true constraint violation (m) along the iterate's steps 1..T-1 and what it is."""
+    st = spec.settings
+    T = st.steps
+    ts = np.arange(1, T)
+    found: list[tuple[float, str]] = [(0.0, "")]
+    names = [ob.name for ob in obstacles]
+    for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
+        for i, (_, radius) in enumerate(probe_offsets()):
+            label = f"{am.arm} {'palm' if i == 0 else 'wrist'}"
+            found.append((float(np.max(radius - path.probes[ts, i, 2])), f"{label} hits the table"))
+            if len(it.rects):
+                gaps = it.probe_gaps[a][ts, i]
+                t, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+                found.append((-float(gaps[t, j]), f"{label} hits {names[j]}"))
+        tips = float(np.max(-path.p[ts, 2]))
+        found.append((tips, f"{am.arm} fingertips hit the table"))
+        for b, (block, _) in enumerate(am.held):
+            skip = skips[a][b][ts]
+            table = path.corners[b][ts, :, 1].min(axis=1)
+            gaps = np.concatenate([it.held_gaps[a][b][ts], table[:, None]], axis=1)
+            gaps = np.where(skip, np.inf, gaps)
+            t, j = np.unravel_index(np.argmin(gaps), gaps.shape)
+            found.append(
+                (-float(gaps[t, j]), f"held block {block.name} hits {[*names, 'table'][j]}")
+            )
+        if am.held:
+            tilt = np.linalg.norm(np.cross(path.rot[ts, :, 1], [0.0, 1.0, 0.0]), axis=1).max()
+            if tilt > st.out_of_plane:
+                found.append((float(tilt), f"{am.arm} turns out of the image plane"))
+    for depth, what in held_depths(spec, it, pairs, cross):
+        found.append((float(depth.max()), what))
+    palms = [path.probes[ts, 0] for path in it.arms] + list(it.idle_palms)
+    dist = float(np.min(np.linalg.norm(palms[0] - palms[1], axis=-1)))
+    if st.separation - dist > st.tolerance:
+        found.append((st.separation - dist, "the hands come too close"))
+    return max(found, key=lambda f: f[0])

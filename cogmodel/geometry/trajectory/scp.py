@@ -1,0 +1,298 @@
+"""Sequential convex programming of a segment: the loop over initial guesses, linearisation,
+merit and trust region, and the second-order correction of each QP solution."""
+
+from __future__ import annotations
+
+import time
+from functools import cache, lru_cache
+
+import numpy as np
+
+from cogmodel.geometry.collision import TABLE_OBSTACLE, Obstacle
+from cogmodel.geometry.effort import trajectory_effort
+from cogmodel.geometry.frames import compose, planar_hand
+from cogmodel.geometry.robot import robot
+from cogmodel.geometry.trajectory.arm_path import EndPoses, Iterate, end_errors
+from cogmodel.geometry.trajectory.constraints import assemble, rows_per_arm, violations
+from cogmodel.geometry.trajectory.contacts import (
+    contact_windows,
+    cross_windows,
+    pair_windows,
+    skip_masks,
+)
+from cogmodel.geometry.trajectory.guesses import initial_guesses
+from cogmodel.geometry.trajectory.program import (
+    ELASTIC_PRICE,
+    PLANAR_WEIGHT,
+    TILT_FREE,
+    Program,
+    program_for,
+    smoothness,
+)
+from cogmodel.geometry.trajectory.segment import ArmMotion, Segment, SegmentSpec, TrajectorySettings
+from cogmodel.scene import Pose
+
+
+@lru_cache(maxsize=8192)
+def solve_segment(spec: SegmentSpec) -> Segment:
+    """Solve one segment (cached by content: plans sharing a prefix share its segments)."""
+    t0 = time.perf_counter()
+    st = spec.settings
+    rob = robot()
+    held_names = {b.name for am in spec.arms for b, _ in am.held}
+    obstacles = [
+        Obstacle(b.name, b.corners())
+        for b in spec.obstacles
+        if b.name not in held_names and b.name not in spec.exempt
+    ]
+    skips = skip_masks(spec, obstacles, contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
+    pairs = pair_windows(spec)
+    cross, overlap = cross_windows(spec)
+    if overlap:
+        Q = np.tile(np.array(spec.q_start), (st.steps + 1, 1))
+        return _segment(spec, Q, False, overlap, 0, time.perf_counter() - t0)
+    rows = (
+        sum(rows_per_arm(len(am.held), len(obstacles)) for am in spec.arms)
+        + 4 * len(pairs)
+        + len(cross)
+        + 1
+    )
+    prog = program_for(
+        len(spec.arms),
+        rows,
+        tuple(am.depart is not None for am in spec.arms),
+        tuple(am.arrive is not None for am in spec.arms),
+        st,
+    )
+    dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
+    prog.q0.value = np.array(spec.q_start)[dofs]
+    prog.limits = (rob.lower[dofs], rob.upper[dofs])
+    # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
+    # The guesses share a budget of iterations: a segment no guess can solve (most of them
+    # infeasible for good) costs at most twice what one guess may take.
+    first, guesses, budget = None, [], 2 * st.max_iterations
+    for Q0 in initial_guesses(spec, obstacles, pairs, cross):
+        if any(np.array_equal(Q0, g) for g in guesses):
+            continue
+        if budget <= 0:
+            break
+        guesses.append(Q0)
+        ok, reason, Q, it = _scp(
+            spec, prog, Q0, dofs, obstacles, skips, pairs, cross, min(budget, st.max_iterations)
+        )
+        budget -= it
+        if ok:
+            return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
+        first = first or (reason, Q, it)
+    reason, Q, it = first
+    return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
+
+
+def _linearise(spec, prog: Program, it: Iterate, skips, pairs, cross, rows=None) -> tuple:
+    """Set the program's Parameters to the linearisation around the iterate; return its
+    collision and planarity rows (G, h, P, p), whose values at the iterate are exact (``rows``:
+    those rows if already assembled)."""
+    st = spec.settings
+    T, k = st.steps, st.waypoint_steps
+    _, terms = end_errors(spec, it.arms)
+    for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
+        A = np.vstack([path.ja[T], path.jl[T]])
+        prog.end_A[a].value = A
+        prog.end_c[a].value = A @ path.qa[T] + e_end
+        if dep is not None:
+            prog.dep_A[a].value = path.jl[k]
+            prog.dep_c[a].value = path.jl[k] @ path.qa[k] + dep
+        if arr is not None:
+            prog.arr_A[a].value = path.jl[T - k]
+            prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
+    G, h, P, p = rows or assemble(spec, it, skips, pairs, cross, prog.rows)
+    prog.G.value = G.reshape(-1, G.shape[2])
+    prog.h.value = h.reshape(-1)
+    prog.P.value = P.reshape(-1, P.shape[2])
+    prog.p.value = p.reshape(-1)
+    return G, h, P, p
+
+
+def _merit(prog: Program, qa: np.ndarray, rows: tuple) -> float:
+    """The elastic program's objective with the true (not linearised) collision and planarity
+    values of the iterate ``qa`` (T+1, n), read from its own linearisation ``rows``."""
+    G, h, P, p = rows
+    inner = qa[1:-1]
+    x = qa.reshape(-1)
+    violation = np.maximum(0.0, h - np.einsum("trn,tn->tr", G, inner)).sum()
+    residual = np.einsum("tmn,tn->tm", P, inner) - p
+    tilt = np.maximum(0.0, np.abs(residual) - TILT_FREE * prog.out_of_plane).sum()
+    return float(
+        x @ (prog.smoothness @ x)
+        + PLANAR_WEIGHT * np.sum(residual**2)
+        + ELASTIC_PRICE * (violation + tilt)
+    )
+
+
+#: Trust-region control of the elastic phase: a step is taken if it achieves at least
+#: ``_ACCEPT`` of the decrease of the merit that its program predicted (else the region shrinks
+#: by ``_SHRINK`` and the program is solved again); one achieving ``_EXPAND`` of it grows the
+#: region by ``_GROW``, up to the settings' trust region. A guess stalls (see ``_scp``) when its
+#: worst error after ``_STALL`` steps taken is more than ``_STALL_RATIO`` of what it was.
+_ACCEPT, _EXPAND = 0.1, 0.75
+_SHRINK, _GROW = 0.5, 1.5
+_SMALLEST_REGION = 0.01  # rad
+_STALL, _STALL_RATIO = 2, 0.8
+
+
+def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations: int):
+    """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations).
+
+    While the linearised program is feasible, each iteration takes its solution. Once it is
+    not (a guess or an iterate whose linearisation has no collision-free step), the segment
+    goes on with the elastic program under a trust region controlled by the merit (TrajOpt's
+    scheme): a step that fails to decrease the true merit is not taken."""
+    st = spec.settings
+    reason = "not converged"
+    it = Iterate(spec, Qfull, obstacles)
+    rows = _linearise(spec, prog, it, skips, pairs, cross)
+    elastic, merit, region = False, 0.0, st.trust_region
+    history: list[float] = []  # worst errors after the elastic steps taken
+    for iteration in range(1, max_iterations + 1):
+        qbar = Qfull[:, dofs]
+        status = "infeasible"
+        if not elastic:
+            prog.lo.value = np.maximum(prog.limits[0], qbar - region)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + region)
+            status = prog.solve()
+            if status not in ("optimal", "optimal_inaccurate"):
+                elastic, merit, region = True, _merit(prog, qbar, rows), region * _SHRINK
+        # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
+        # the velocity limits) may need a wider trust region: widened up to twice.
+        for widen in range(3 if elastic else 0):
+            prog.lo.value = np.maximum(prog.limits[0], qbar - region * 3**widen)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + region * 3**widen)
+            status = prog.solve(elastic=True)
+            if status in ("optimal", "optimal_inaccurate"):
+                break
+        if status not in ("optimal", "optimal_inaccurate"):
+            reason = f"trajectory program {status} at iteration {iteration}"
+            break
+        trial = Qfull.copy()
+        trial[:, dofs] = prog.solution
+        trial = _restore(spec, trial, prog.limits, dofs)
+        trial_it = Iterate(spec, trial, obstacles)
+        trial_rows = None
+        if elastic:
+            predicted = merit - prog.objective
+            trial_rows = assemble(spec, trial_it, skips, pairs, cross, prog.rows)
+            trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+            if merit - trial_merit < _ACCEPT * predicted:
+                region *= _SHRINK
+                reason = f"not converged: no step decreases the merit after {iteration} iterations"
+                if region < _SMALLEST_REGION:
+                    break
+                continue
+            if merit - trial_merit > _EXPAND * predicted:
+                region = min(region * _GROW, st.trust_region)
+            merit = trial_merit
+        Qfull, it = trial, trial_it
+        err, _ = end_errors(spec, it.arms)
+        viol, what = violations(spec, it, obstacles, skips, pairs, cross)
+        if err < st.tolerance and viol < st.tolerance:
+            return True, "", Qfull, iteration
+        reason = f"not converged after {iteration} iterations: " + (
+            f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
+        )
+        if elastic:
+            # A guess stuck in a local minimum (a palm held inside a block, say) is left for
+            # the next one: its worst error (a violation or the end-effector's) fell by less
+            # than a fifth in _STALL steps.
+            worst = max(err, viol)
+            history.append(worst)
+            if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
+                reason += f" (stalled after {iteration} iterations)"
+                break
+        rows = _linearise(spec, prog, it, skips, pairs, cross, trial_rows)
+    return False, reason, Qfull, iteration
+
+
+def _pinned_steps(am: ArmMotion, st: TrajectorySettings) -> tuple[int, ...]:
+    """Steps whose hand position the end conditions fix: the waypoints and the end."""
+    T, k = st.steps, st.waypoint_steps
+    return tuple(
+        t for t, on in ((k, am.depart is not None), (T - k, am.arrive is not None), (T, True)) if on
+    )
+
+
+@cache
+def _spread(T: int, pinned: tuple[int, ...]) -> np.ndarray:
+    """(T+1, len(pinned)): the joint path change of least squared acceleration that is zero at
+    the start and one at a single pinned step (zero at the others), per pinned step."""
+    S = smoothness(T, 1).toarray()
+    fixed = [0, *pinned]
+    free = [t for t in range(T + 1) if t not in fixed]
+    W = np.zeros((T + 1, len(pinned)))
+    W[list(pinned), range(len(pinned))] = 1.0
+    W[free] = -np.linalg.solve(S[np.ix_(free, free)], S[np.ix_(free, list(pinned))])
+    return W
+
+
+#: Gauss-Newton rounds of the correction below; one or two reach the IK tolerance.
+_RESTORE_ROUNDS = 3
+
+
+def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.ndarray:
+    """A second-order correction of a QP solution: the linearised end conditions leave errors of
+    the order of the step squared (a millimetre or two at the waypoints), which would cost
+    another QP. Each round moves every arm's pinned steps by the Gauss-Newton step onto their
+    targets and spreads that change over the path with least squared acceleration (zero at the
+    start). Kept only if it lowers the error and respects the joint and velocity limits."""
+    st = spec.settings
+    T = st.steps
+    pinned = [_pinned_steps(am, st) for am in spec.arms]
+    ends = [EndPoses(am, Q, (0, *ps)) for am, ps in zip(spec.arms, pinned, strict=True)]
+    err, terms = end_errors(spec, ends)
+    out = Q
+    for _ in range(_RESTORE_ROUNDS):
+        if err < st.tolerance / 10:
+            break
+        trial = out.copy()
+        for am, ps, path, (e_end, dep, arr) in zip(spec.arms, pinned, ends, terms, strict=True):
+            rows = []
+            for t in ps:
+                if t == T:
+                    rows.append(np.linalg.lstsq(np.vstack([path.ja[T], path.jl[T]]), e_end)[0])
+                else:  # a waypoint: the depart one k steps in, or the arrive one
+                    waypoint = dep if t == st.waypoint_steps and dep is not None else arr
+                    rows.append(np.linalg.pinv(path.jl[t]) @ waypoint)
+            trial[:, robot().arm_dofs(am.arm)] += _spread(T, ps) @ np.array(rows)
+        trial_ends = [
+            EndPoses(am, trial, (0, *ps)) for am, ps in zip(spec.arms, pinned, strict=True)
+        ]
+        trial_err, trial_terms = end_errors(spec, trial_ends)
+        if trial_err >= err:
+            break
+        out, ends, err, terms = trial, trial_ends, trial_err, trial_terms
+    if out is Q:
+        return Q
+    qa = out[:, dofs]
+    vmax = np.tile(robot().velocity[robot().arm_dofs("handL")], len(spec.arms)) * st.dt
+    within = np.all(qa >= limits[0] - 1e-9) and np.all(qa <= limits[1] + 1e-9)
+    if not within or np.any(np.abs(np.diff(qa, axis=0)) > vmax * (1 + 1e-9)):
+        return Q
+    return out
+
+
+def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
+    rob = robot()
+    hands = {}
+    for arm in ("handL", "handR"):
+        poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
+        hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
+    blocks = {}
+    for am in spec.arms:
+        for block, rel in am.held:
+            poses = [compose(Pose(*hp), rel) for hp in hands[am.arm]]
+            blocks[block.name] = np.array([(p.x, p.z, p.angle) for p in poses])
+    Q.setflags(write=False)
+    effort = work = 0.0
+    if ok:
+        held = {b.name: (b, blocks[b.name]) for am in spec.arms for b, _ in am.held}
+        effort, work = trajectory_effort(Q, spec.settings.dt, held)
+    return Segment(ok, reason, Q, hands, blocks, iterations, seconds, effort, work)
