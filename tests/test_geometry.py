@@ -383,8 +383,7 @@ def _first_guess(monkeypatch, problem, plan):
     """The segment of the plan's second timestamp (recorded as it is solved) and its first
     initial guess."""
     from cogmodel.geometry import motion, trajectory
-    from cogmodel.geometry.collision import Obstacle
-    from cogmodel.geometry.trajectory.contacts import cross_windows, pair_windows
+    from cogmodel.geometry.trajectory.contacts import collision_set
     from cogmodel.geometry.trajectory.guesses import initial_guesses
 
     specs = []
@@ -398,9 +397,7 @@ def _first_guess(monkeypatch, problem, plan):
     advance(state, plan.at(2), problem)
     monkeypatch.undo()
     spec = specs[0]
-    obstacles = [Obstacle(b.name, b.corners()) for b in spec.obstacles]
-    windows = pair_windows(spec), cross_windows(spec)[0]
-    return spec, next(initial_guesses(spec, obstacles, *windows))
+    return spec, next(initial_guesses(spec, collision_set(spec)[0]))
 
 
 def _guess_ranges(monkeypatch, problem, plan, names, axis):

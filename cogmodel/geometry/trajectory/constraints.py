@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from cogmodel.geometry.trajectory.arm_path import Iterate, probe_offsets, skew
-from cogmodel.geometry.trajectory.segment import TrajectorySettings
+from cogmodel.geometry.trajectory.contacts import CollisionSet
+from cogmodel.geometry.trajectory.segment import SegmentSpec, TrajectorySettings
 
 _ACTIVATION = 0.05  # m: obstacles farther than this from a probe get no constraint row
 _NEAREST = 2  # obstacles constrained per probe and step
@@ -15,7 +16,7 @@ _NEAREST = 2  # obstacles constrained per probe and step
 _VOID = -1.0
 
 
-def rows_per_arm(n_held: int, n_obstacles: int) -> int:
+def _rows_per_arm(n_held: int, n_obstacles: int) -> int:
     """Collision rows per step of one moving arm: the palm and wrist each against the nearest
     obstacles (at most ``_NEAREST``) and the table; the fingertips against the table; each
     held block's 4 corners against the nearest obstacles and the table. Only obstacles that
@@ -25,7 +26,19 @@ def rows_per_arm(n_held: int, n_obstacles: int) -> int:
     return 2 * (nearest + 1) + 1 + 4 * n_held * (nearest + 1)
 
 
-def assemble(spec, it: Iterate, skips, pairs, cross, rows):
+def collision_rows(spec: SegmentSpec, collisions: CollisionSet) -> int:
+    """Collision rows per step of the segment's program, in :func:`assemble`'s order: each
+    moving arm's, 4 per pair of held blocks, one per palm or wrist against the other hand's
+    blocks, and the palm separation."""
+    return (
+        sum(_rows_per_arm(len(am.held), len(collisions.obstacles)) for am in spec.arms)
+        + 4 * len(collisions.pairs)
+        + len(collisions.cross)
+        + 1
+    )
+
+
+def assemble(spec, it: Iterate, collisions: CollisionSet, rows: int):
     """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
     h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
     st = spec.settings
@@ -82,7 +95,7 @@ def assemble(spec, it: Iterate, skips, pairs, cross, rows):
         r += 1
         for b, (corners, cj) in enumerate(zip(path.corners, path.corner_j, strict=True)):
             corners, cj = corners[ts], cj[ts]
-            skip = skips[a][b][ts]
+            skip = collisions.skips[a][b][ts]
             gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
             normals = it.held_normals[a][b][ts]
             order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
@@ -117,11 +130,11 @@ def assemble(spec, it: Iterate, skips, pairs, cross, rows):
             P[:, 2 * a : 2 * a + 2, sl] = jw
             pv[:, 2 * a : 2 * a + 2] = np.einsum("tic,tc->ti", jw, qa) - y_h[:, [0, 2]]
     # Blocks held by the two moving hands stay apart (unless they touch at that end).
-    if pairs:
+    if collisions.pairs:
         flat = [
             (6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))
         ]
-        for (i, j), touch in pairs.items():
+        for (i, j), touch in collisions.pairs.items():
             (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
             s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
             gap, nrm = it.pair_clearance((i, j))
@@ -149,7 +162,7 @@ def assemble(spec, it: Iterate, skips, pairs, cross, rows):
                 r += 1
     # A palm or wrist stays out of the block the other moving hand holds: the probe and the
     # block's point nearest it, each linearised in its own arm's joints.
-    for (a, i, b, j), touch in cross.items():
+    for (a, i, b, j), touch in collisions.cross.items():
         gap, nrm, nearest = (v[ts] for v in it.cross_clearance((a, i, b, j)))
         active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
         pa, pb = it.arms[a], it.arms[b]
@@ -201,14 +214,14 @@ def _exempt_near_touch(
     return (touch[0] & (ts <= k)) | (touch[1] & (ts >= st.steps - k))
 
 
-def held_depths(spec, it: Iterate, pairs, cross):
+def held_depths(spec, it: Iterate, collisions: CollisionSet):
     """How far the two moving hands' loads reach into each other at steps 1..T-1 (-inf where
     exempt): per pair of held blocks and per palm or wrist against the other hand's blocks,
     (depths (T-1,), what collides)."""
     ts = np.arange(1, spec.settings.steps)
     flat = [block.name for am in spec.arms for block, _ in am.held]
     found = []
-    for key, touch in [*pairs.items(), *cross.items()]:
+    for key, touch in [*collisions.pairs.items(), *collisions.cross.items()]:
         exempt = _exempt_near_touch(touch, ts, spec.settings)
         if len(key) == 2:
             gap = it.pair_clearance(key)[0][ts]
@@ -222,13 +235,13 @@ def held_depths(spec, it: Iterate, pairs, cross):
     return found
 
 
-def violations(spec, it: Iterate, obstacles, skips, pairs, cross) -> tuple[float, str]:
+def violations(spec, it: Iterate, collisions: CollisionSet) -> tuple[float, str]:
     """Largest true constraint violation (m) along the iterate's steps 1..T-1 and what it is."""
     st = spec.settings
     T = st.steps
     ts = np.arange(1, T)
     found: list[tuple[float, str]] = [(0.0, "")]
-    names = [ob.name for ob in obstacles]
+    names = [ob.name for ob in collisions.obstacles]
     for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
         for i, (_, radius) in enumerate(probe_offsets()):
             label = f"{am.arm} {'palm' if i == 0 else 'wrist'}"
@@ -240,7 +253,7 @@ def violations(spec, it: Iterate, obstacles, skips, pairs, cross) -> tuple[float
         tips = float(np.max(-path.p[ts, 2]))
         found.append((tips, f"{am.arm} fingertips hit the table"))
         for b, (block, _) in enumerate(am.held):
-            skip = skips[a][b][ts]
+            skip = collisions.skips[a][b][ts]
             table = path.corners[b][ts, :, 1].min(axis=1)
             gaps = np.concatenate([it.held_gaps[a][b][ts], table[:, None]], axis=1)
             gaps = np.where(skip, np.inf, gaps)
@@ -252,7 +265,7 @@ def violations(spec, it: Iterate, obstacles, skips, pairs, cross) -> tuple[float
             tilt = np.linalg.norm(np.cross(path.rot[ts, :, 1], [0.0, 1.0, 0.0]), axis=1).max()
             if tilt > st.out_of_plane:
                 found.append((float(tilt), f"{am.arm} turns out of the image plane"))
-    for depth, what in held_depths(spec, it, pairs, cross):
+    for depth, what in held_depths(spec, it, collisions):
         found.append((float(depth.max()), what))
     palms = [path.probes[ts, 0] for path in it.arms] + list(it.idle_palms)
     dist = float(np.min(np.linalg.norm(palms[0] - palms[1], axis=-1)))

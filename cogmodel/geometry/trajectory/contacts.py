@@ -3,13 +3,48 @@ collision rows near that end, while they part or meet."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from cogmodel.geometry.collision import Obstacle, polygon_clearance
+from cogmodel.geometry.collision import TABLE_OBSTACLE, Obstacle, polygon_clearance
 from cogmodel.geometry.frames import planar_hand
 from cogmodel.geometry.robot import robot
 from cogmodel.geometry.trajectory.arm_path import CrossKey, Iterate, held_corners, probe_offsets
 from cogmodel.geometry.trajectory.segment import SegmentSpec
+
+
+@dataclass(frozen=True, eq=False)
+class CollisionSet:
+    """What a segment's collision rows are about, found once per segment from its spec.
+
+    ``obstacles``: the blocks that stay put (neither held nor exempt); ``skips``: per arm and
+    held block, (T+1, M + 1) booleans, an obstacle (the last: the table) exempt at step t (see
+    :func:`skip_masks`); ``pairs``: the blocks held by the two hands, and ``cross``: each palm
+    or wrist against a block the other hand holds, each with whether they touch at the start and
+    at the end. One value, because the program's rows, their violations and the initial
+    guesses all read these together (and the program's row count follows from them).
+    """
+
+    obstacles: list[Obstacle]
+    skips: list[list[np.ndarray]]
+    pairs: dict[tuple[int, int], tuple[bool, bool]]
+    cross: dict[CrossKey, tuple[bool, bool]]
+
+
+def collision_set(spec: SegmentSpec) -> tuple[CollisionSet, str]:
+    """The segment's collision set, with what is wrong if a palm or wrist is inside a block
+    the other hand holds at an end (see :func:`cross_windows`), else ""."""
+    held_names = {b.name for am in spec.arms for b, _ in am.held}
+    obstacles = [
+        Obstacle(b.name, b.corners())
+        for b in spec.obstacles
+        if b.name not in held_names and b.name not in spec.exempt
+    ]
+    skips = skip_masks(spec, obstacles, contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
+    pairs = pair_windows(spec)
+    cross, overlap = cross_windows(spec)
+    return CollisionSet(obstacles, skips, pairs, cross), overlap
 
 
 def contact_windows(spec: SegmentSpec, obstacles: list[Obstacle]):

@@ -12,6 +12,7 @@ from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.robot import robot
 from cogmodel.geometry.trajectory.arm_path import Iterate, held_corners, probe_offsets
 from cogmodel.geometry.trajectory.constraints import held_depths
+from cogmodel.geometry.trajectory.contacts import CollisionSet
 from cogmodel.geometry.trajectory.segment import ArmMotion, SegmentSpec
 from cogmodel.scene import Pose
 
@@ -21,7 +22,7 @@ from cogmodel.scene import Pose
 _VIA_DEVIATIONS = (1.2, 1.6)
 
 
-def initial_guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.ndarray]:
+def initial_guesses(spec: SegmentSpec, collisions: CollisionSet) -> Iterator[np.ndarray]:
     """Initial guesses, best first: piecewise-linear joint paths through IK solutions of the
     waypoints and a via point above the obstacles. First the via points of the first passing
     option (see ``_passing_options``) with each of ``_VIA_DEVIATIONS``, then the other
@@ -29,7 +30,7 @@ def initial_guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.n
     st = spec.settings
     T, k = st.steps, st.waypoint_steps
     rob = robot()
-    tops = [float(ob.corners[:, 1].max()) for ob in obstacles if ob.corners is not None]
+    tops = [float(ob.corners[:, 1].max()) for ob in collisions.obstacles if ob.corners is not None]
     plans = []  # per arm: (knots, via pose)
     for am in spec.arms:
         start = np.array(am.start)
@@ -58,7 +59,7 @@ def initial_guesses(spec: SegmentSpec, obstacles, pairs, cross) -> Iterator[np.n
     def collides() -> bool:
         """Whether the via points as planned take a hand into the other hand's load."""
         guess = Iterate.kinematics(spec, _joint_path(spec, plans, _VIA_DEVIATIONS[0]))
-        return any(np.any(depth > 0.0) for depth, _ in held_depths(spec, guess, pairs, cross))
+        return any(np.any(depth > 0.0) for depth, _ in held_depths(spec, guess, collisions))
 
     options = _passing_options(spec, plans, collides)
     moved = [

@@ -8,18 +8,12 @@ from functools import cache, lru_cache
 
 import numpy as np
 
-from cogmodel.geometry.collision import TABLE_OBSTACLE, Obstacle
 from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.frames import compose, planar_hand
 from cogmodel.geometry.robot import robot
 from cogmodel.geometry.trajectory.arm_path import EndPoses, Iterate, end_errors
-from cogmodel.geometry.trajectory.constraints import assemble, rows_per_arm, violations
-from cogmodel.geometry.trajectory.contacts import (
-    contact_windows,
-    cross_windows,
-    pair_windows,
-    skip_masks,
-)
+from cogmodel.geometry.trajectory.constraints import assemble, collision_rows, violations
+from cogmodel.geometry.trajectory.contacts import CollisionSet, collision_set
 from cogmodel.geometry.trajectory.guesses import initial_guesses
 from cogmodel.geometry.trajectory.program import (
     ELASTIC_PRICE,
@@ -39,27 +33,13 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     t0 = time.perf_counter()
     st = spec.settings
     rob = robot()
-    held_names = {b.name for am in spec.arms for b, _ in am.held}
-    obstacles = [
-        Obstacle(b.name, b.corners())
-        for b in spec.obstacles
-        if b.name not in held_names and b.name not in spec.exempt
-    ]
-    skips = skip_masks(spec, obstacles, contact_windows(spec, [*obstacles, TABLE_OBSTACLE]))
-    pairs = pair_windows(spec)
-    cross, overlap = cross_windows(spec)
+    collisions, overlap = collision_set(spec)
     if overlap:
         Q = np.tile(np.array(spec.q_start), (st.steps + 1, 1))
         return _segment(spec, Q, False, overlap, 0, time.perf_counter() - t0)
-    rows = (
-        sum(rows_per_arm(len(am.held), len(obstacles)) for am in spec.arms)
-        + 4 * len(pairs)
-        + len(cross)
-        + 1
-    )
     prog = program_for(
         len(spec.arms),
-        rows,
+        collision_rows(spec, collisions),
         tuple(am.depart is not None for am in spec.arms),
         tuple(am.arrive is not None for am in spec.arms),
         st,
@@ -71,15 +51,13 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     # The guesses share a budget of iterations: a segment no guess can solve (most of them
     # infeasible for good) costs at most twice what one guess may take.
     first, guesses, budget = None, [], 2 * st.max_iterations
-    for Q0 in initial_guesses(spec, obstacles, pairs, cross):
+    for Q0 in initial_guesses(spec, collisions):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
         if budget <= 0:
             break
         guesses.append(Q0)
-        ok, reason, Q, it = _scp(
-            spec, prog, Q0, dofs, obstacles, skips, pairs, cross, min(budget, st.max_iterations)
-        )
+        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, collisions, min(budget, st.max_iterations))
         budget -= it
         if ok:
             return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
@@ -88,7 +66,9 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
 
 
-def _linearise(spec, prog: Program, it: Iterate, skips, pairs, cross, rows=None) -> tuple:
+def _linearise(
+    spec, prog: Program, it: Iterate, collisions: CollisionSet, rows: tuple | None = None
+) -> tuple:
     """Set the program's Parameters to the linearisation around the iterate; return its
     collision and planarity rows (G, h, P, p), whose values at the iterate are exact (``rows``:
     those rows if already assembled)."""
@@ -105,7 +85,7 @@ def _linearise(spec, prog: Program, it: Iterate, skips, pairs, cross, rows=None)
         if arr is not None:
             prog.arr_A[a].value = path.jl[T - k]
             prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
-    G, h, P, p = rows or assemble(spec, it, skips, pairs, cross, prog.rows)
+    G, h, P, p = rows or assemble(spec, it, collisions, prog.rows)
     prog.G.value = G.reshape(-1, G.shape[2])
     prog.h.value = h.reshape(-1)
     prog.P.value = P.reshape(-1, P.shape[2])
@@ -140,7 +120,7 @@ _SMALLEST_REGION = 0.01  # rad
 _STALL, _STALL_RATIO = 2, 0.8
 
 
-def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations: int):
+def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int):
     """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations).
 
     While the linearised program is feasible, each iteration takes its solution. Once it is
@@ -149,8 +129,8 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
     scheme): a step that fails to decrease the true merit is not taken."""
     st = spec.settings
     reason = "not converged"
-    it = Iterate(spec, Qfull, obstacles)
-    rows = _linearise(spec, prog, it, skips, pairs, cross)
+    it = Iterate(spec, Qfull, collisions.obstacles)
+    rows = _linearise(spec, prog, it, collisions)
     elastic, merit, region = False, 0.0, st.trust_region
     history: list[float] = []  # worst errors after the elastic steps taken
     for iteration in range(1, max_iterations + 1):
@@ -176,11 +156,11 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
         trial = Qfull.copy()
         trial[:, dofs] = prog.solution
         trial = _restore(spec, trial, prog.limits, dofs)
-        trial_it = Iterate(spec, trial, obstacles)
+        trial_it = Iterate(spec, trial, collisions.obstacles)
         trial_rows = None
         if elastic:
             predicted = merit - prog.objective
-            trial_rows = assemble(spec, trial_it, skips, pairs, cross, prog.rows)
+            trial_rows = assemble(spec, trial_it, collisions, prog.rows)
             trial_merit = _merit(prog, trial[:, dofs], trial_rows)
             if merit - trial_merit < _ACCEPT * predicted:
                 region *= _SHRINK
@@ -193,7 +173,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
             merit = trial_merit
         Qfull, it = trial, trial_it
         err, _ = end_errors(spec, it.arms)
-        viol, what = violations(spec, it, obstacles, skips, pairs, cross)
+        viol, what = violations(spec, it, collisions)
         if err < st.tolerance and viol < st.tolerance:
             return True, "", Qfull, iteration
         reason = f"not converged after {iteration} iterations: " + (
@@ -208,7 +188,7 @@ def _scp(spec, prog, Qfull, dofs, obstacles, skips, pairs, cross, max_iterations
             if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
                 reason += f" (stalled after {iteration} iterations)"
                 break
-        rows = _linearise(spec, prog, it, skips, pairs, cross, trial_rows)
+        rows = _linearise(spec, prog, it, collisions, trial_rows)
     return False, reason, Qfull, iteration
 
 
