@@ -13,6 +13,10 @@ from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.segment import ArmMotion, SegmentSpec
 from cogmodel.scene import Pose
 
+#: Metres that a radian of the goal's rotation error counts as in the worst end error (which is
+#: held to the tolerance: 10 mrad count as 1 mm).
+_ROTATION_LEVER = 0.1
+
 
 def skew(r: np.ndarray) -> np.ndarray:
     """Cross-product matrices of vectors r (..., 3): shape (..., 3, 3)."""
@@ -177,7 +181,11 @@ def end_errors(spec, paths) -> tuple[float, list]:
         q_goal[rob.arm_dofs(am.arm)] = am.goal
         r_goal = rob.hand_pose(q_goal, am.arm)[1]
         e_end = np.concatenate([rotation_error(r_goal, path.rot[T]), p_goal - path.p[T]])
-        worst = max(worst, float(np.linalg.norm(e_end[3:])), 0.1 * float(np.linalg.norm(e_end[:3])))
+        worst = max(
+            worst,
+            float(np.linalg.norm(e_end[3:])),
+            _ROTATION_LEVER * float(np.linalg.norm(e_end[:3])),
+        )
         dep = arr = None
         if am.depart is not None:
             dep = path.p[0] + np.array([am.depart[0], 0.0, am.depart[1]]) - path.p[k]

@@ -14,6 +14,9 @@ _NEAREST = 2  # obstacles constrained per probe and step
 #: Bound of a void collision row (0 >= -1, with its elastic slack: dropped before Clarabel sees
 #: the program, see :func:`cogmodel.geometry.qp.reduce`).
 _VOID = -1.0
+#: Floor (m) of the palms' distance where it normalises their separating direction: keeps the
+#: direction finite where the palms coincide.
+_LEAST_DISTANCE = 1e-9
 
 
 def _rows_per_arm(n_held: int, n_obstacles: int) -> int:
@@ -190,7 +193,7 @@ def assemble(spec, it: Iterate, collisions: CollisionSet, rows: int):
     (o0, c0, j0, q0), (o1, c1, j1, q1) = (palm + others)[:2]
     d = c0 - c1
     dist = np.linalg.norm(d, axis=1)
-    nrm = d / np.maximum(dist, 1e-9)[:, None]
+    nrm = d / np.maximum(dist, _LEAST_DISTANCE)[:, None]
     active = dist < st.separation + _ACTIVATION
     n0 = np.einsum("ti,tic->tc", nrm, j0)
     G[:, r, o0 : o0 + 6] = np.where(active[:, None], n0, 0.0)

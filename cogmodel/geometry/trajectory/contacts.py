@@ -13,6 +13,10 @@ from cogmodel.geometry.robot import robot
 from cogmodel.geometry.trajectory.arm_path import CrossKey, Iterate, held_corners, probe_offsets
 from cogmodel.geometry.trajectory.segment import SegmentSpec
 
+#: Bodies (held blocks, obstacles, palms and wrists) closer than this (m) at the start or the end
+#: of a segment touch there: they are exempt from each other's rows near that end.
+_TOUCH = 2e-3
+
 
 @dataclass(frozen=True, eq=False)
 class CollisionSet:
@@ -58,9 +62,8 @@ def contact_windows(spec: SegmentSpec, obstacles: list[Obstacle]):
         for c0, c1 in zip(
             held_corners(am, start_hand), held_corners(am, am.goal_hand), strict=True
         ):
-            tol = 2e-3
-            touching0 = {ob.name for ob in obstacles if polygon_clearance(c0, ob)[0] < tol}
-            touching1 = {ob.name for ob in obstacles if polygon_clearance(c1, ob)[0] < tol}
+            touching0 = {ob.name for ob in obstacles if polygon_clearance(c0, ob)[0] < _TOUCH}
+            touching1 = {ob.name for ob in obstacles if polygon_clearance(c1, ob)[0] < _TOUCH}
             per_block.append((touching0, touching1))
         out.append(per_block)
     return out
@@ -82,8 +85,8 @@ def pair_windows(spec: SegmentSpec) -> dict[tuple[int, int], tuple[bool, bool]]:
     out = {}
     for i in range(n0):
         for j in range(len(spec.arms[1].held)):
-            t0 = polygon_clearance(flat0[0][i], Obstacle("", flat0[1][j]))[0] < 2e-3
-            t1 = polygon_clearance(flat1[0][i], Obstacle("", flat1[1][j]))[0] < 2e-3
+            t0 = polygon_clearance(flat0[0][i], Obstacle("", flat0[1][j]))[0] < _TOUCH
+            t1 = polygon_clearance(flat1[0][i], Obstacle("", flat1[1][j]))[0] < _TOUCH
             out[(i, n0 + j)] = (t0, t1)
     return out
 
@@ -103,7 +106,7 @@ def cross_windows(spec: SegmentSpec) -> tuple[dict[CrossKey, tuple[bool, bool]],
     out, deepest = {}, (spec.settings.tolerance, "")
     for key in _cross_keys(spec):
         gap = ends.cross_clearance(key)[0]
-        out[key] = (bool(gap[0] < 2e-3), bool(gap[1] < 2e-3))
+        out[key] = (bool(gap[0] < _TOUCH), bool(gap[1] < _TOUCH))
         a, i, b, j = key
         for end, depth in (("start", -gap[0]), ("end", -gap[1])):
             if depth > deepest[0]:

@@ -20,6 +20,8 @@ from cogmodel.scene import Pose
 #: solution may have, per initial guess: a guess on another IK branch would swing the wrist, but
 #: in a cramped scene the branch a little farther away may be the one that clears the blocks.
 _VIA_DEVIATIONS = (1.2, 1.6)
+#: Height (m) of a via point's held blocks (or grasp centre) above the highest obstacle.
+_VIA_CLEARANCE = 0.03
 
 
 def initial_guesses(spec: SegmentSpec, collisions: CollisionSet) -> Iterator[np.ndarray]:
@@ -53,7 +55,7 @@ def initial_guesses(spec: SegmentSpec, collisions: CollisionSet) -> Iterator[np.
             (-float(c[:, 1].min() - dep.z) for c in held_corners(am, dep)),
             default=0.0,
         )
-        z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + 0.03)
+        z_via = max(dep.z, arr.z, max(tops, default=0.0) + below + _VIA_CLEARANCE)
         plans.append((knots, Pose((dep.x + arr.x) / 2, z_via, (dep.angle + arr.angle) / 2)))
 
     def collides() -> bool:

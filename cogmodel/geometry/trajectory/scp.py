@@ -26,6 +26,9 @@ from cogmodel.geometry.trajectory.program import (
 from cogmodel.geometry.trajectory.segment import ArmMotion, Segment, SegmentSpec, TrajectorySettings
 from cogmodel.scene import Pose
 
+#: Iterations the guesses of a segment share, in units of one guess's ``max_iterations``.
+_GUESS_BUDGET = 2
+
 
 @lru_cache(maxsize=8192)
 def solve_segment(spec: SegmentSpec) -> Segment:
@@ -50,7 +53,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
     # The guesses share a budget of iterations: a segment no guess can solve (most of them
     # infeasible for good) costs at most twice what one guess may take.
-    first, guesses, budget = None, [], 2 * st.max_iterations
+    first, guesses, budget = None, [], _GUESS_BUDGET * st.max_iterations
     for Q0 in initial_guesses(spec, collisions):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
@@ -118,6 +121,9 @@ _ACCEPT, _EXPAND = 0.1, 0.75
 _SHRINK, _GROW = 0.5, 1.5
 _SMALLEST_REGION = 0.01  # rad
 _STALL, _STALL_RATIO = 2, 0.8
+#: An elastic program infeasible within the trust region (it keeps the joint and velocity
+#: limits hard) is solved again with the region widened ``_WIDENINGS`` times by ``_WIDEN``.
+_WIDENINGS, _WIDEN = 2, 3
 
 
 def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int):
@@ -144,9 +150,9 @@ def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int)
                 elastic, merit, region = True, _merit(prog, qbar, rows), region * _SHRINK
         # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
         # the velocity limits) may need a wider trust region: widened up to twice.
-        for widen in range(3 if elastic else 0):
-            prog.lo.value = np.maximum(prog.limits[0], qbar - region * 3**widen)
-            prog.hi.value = np.minimum(prog.limits[1], qbar + region * 3**widen)
+        for widen in range(_WIDENINGS + 1 if elastic else 0):
+            prog.lo.value = np.maximum(prog.limits[0], qbar - region * _WIDEN**widen)
+            prog.hi.value = np.minimum(prog.limits[1], qbar + region * _WIDEN**widen)
             status = prog.solve(elastic=True)
             if status in ("optimal", "optimal_inaccurate"):
                 break
@@ -215,6 +221,11 @@ def _spread(T: int, pinned: tuple[int, ...]) -> np.ndarray:
 
 #: Gauss-Newton rounds of the correction below; one or two reach the IK tolerance.
 _RESTORE_ROUNDS = 3
+#: The correction stops once the end errors are this many times below the tolerance.
+_RESTORE_FINER = 10
+#: Slack (rad, and relative for velocities) of the limits that a corrected path must respect,
+#: so that a path at a limit is not rejected for a rounding error.
+_LIMIT_SLACK = 1e-9
 
 
 def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.ndarray:
@@ -230,7 +241,7 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
     err, terms = end_errors(spec, ends)
     out = Q
     for _ in range(_RESTORE_ROUNDS):
-        if err < st.tolerance / 10:
+        if err < st.tolerance / _RESTORE_FINER:
             break
         trial = out.copy()
         for am, ps, path, (e_end, dep, arr) in zip(spec.arms, pinned, ends, terms, strict=True):
@@ -253,8 +264,8 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
         return Q
     qa = out[:, dofs]
     vmax = np.tile(robot().velocity[robot().arm_dofs("handL")], len(spec.arms)) * st.dt
-    within = np.all(qa >= limits[0] - 1e-9) and np.all(qa <= limits[1] + 1e-9)
-    if not within or np.any(np.abs(np.diff(qa, axis=0)) > vmax * (1 + 1e-9)):
+    within = np.all(qa >= limits[0] - _LIMIT_SLACK) and np.all(qa <= limits[1] + _LIMIT_SLACK)
+    if not within or np.any(np.abs(np.diff(qa, axis=0)) > vmax * (1 + _LIMIT_SLACK)):
         return Q
     return out
 

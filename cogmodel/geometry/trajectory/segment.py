@@ -6,6 +6,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from cogmodel.geometry.robot import FINGER_OPEN
 from cogmodel.scene import Block, Pose
 
 
@@ -47,7 +48,7 @@ class ArmMotion:
     held: tuple[tuple[Block, Pose], ...] = ()
     depart: tuple[float, float] | None = None
     arrive: tuple[float, float] | None = None
-    fingers: tuple[float, float] = (0.04, 0.04)
+    fingers: tuple[float, float] = (FINGER_OPEN, FINGER_OPEN)
 
 
 @dataclass(frozen=True)
