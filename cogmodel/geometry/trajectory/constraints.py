@@ -41,131 +41,169 @@ def collision_rows(spec: SegmentSpec, collisions: CollisionSet) -> int:
     )
 
 
+class _Rows:
+    """The collision rows of steps ``ts`` (1..T-1), G (T-1, rows, n) and h (T-1, rows), void
+    until filled: each kind of row below fills the next ones in order (``take``)."""
+
+    def __init__(self, ts: np.ndarray, rows: int, n: int) -> None:
+        self.ts = ts
+        self.G = np.zeros((len(ts), rows, n))
+        self.h = np.full((len(ts), rows), _VOID)
+        self.r = 0
+
+    def take(self) -> int:
+        """The index of the next row to fill."""
+        self.r += 1
+        return self.r - 1
+
+    def linear(
+        self,
+        jac: np.ndarray,
+        normal: np.ndarray,
+        gap: np.ndarray,
+        margin: float,
+        qa: np.ndarray,
+        sl: slice,
+        active: np.ndarray,
+    ) -> None:
+        """The next row: normal . (J dq) >= margin - gap, where active (else a void row)."""
+        r = self.take()
+        nj = np.einsum("ti,tic->tc", normal, jac)
+        self.G[:, r, sl] = np.where(active[:, None], nj, 0.0)
+        self.h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), _VOID)
+
+
 def assemble(spec, it: Iterate, collisions: CollisionSet, rows: int):
     """Collision and planarity rows of steps 1..T-1, linearised at the iterate: G (T-1, rows, n),
     h (T-1, rows), P (T-1, 2 arms, n), p (T-1, 2 arms)."""
     st = spec.settings
-    T = st.steps
     n_arms = len(spec.arms)
     n = 6 * n_arms
-    ts = np.arange(1, T)
-    nt = len(ts)
-    G = np.zeros((nt, rows, n))
-    h = np.full((nt, rows), _VOID)
-    P = np.zeros((nt, 2 * n_arms, n))
-    pv = np.zeros((nt, 2 * n_arms))
-    m = len(it.rects)
-    r = 0
-
-    def rows_from(jac: np.ndarray, normal: np.ndarray, gap: np.ndarray, margin, qa, sl, active):
-        """Fill row r: normal . (J dq) >= margin - gap, where active (else a void row)."""
-        nj = np.einsum("ti,tic->tc", normal, jac)
-        G[:, r, sl] = np.where(active[:, None], nj, 0.0)
-        h[:, r] = np.where(active, margin - gap + np.einsum("tc,tc->t", nj, qa), _VOID)
-
+    ts = np.arange(1, st.steps)
+    out = _Rows(ts, rows, n)
+    P = np.zeros((len(ts), 2 * n_arms, n))
+    pv = np.zeros((len(ts), 2 * n_arms))
     for a, (am, path) in enumerate(zip(spec.arms, it.arms, strict=True)):
-        sl = slice(6 * a, 6 * a + 6)
-        qa = path.qa[ts]
-        for i, (_, radius) in enumerate(probe_offsets()):
-            j2 = path.probe_j[ts, i][:, [0, 2]]
-            if m:
-                gaps = it.probe_gaps[a][ts, i]
-                normals = it.probe_normals[a][ts, i]
-                order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
-                for slot in range(order.shape[1]):
-                    ob = order[:, slot]
-                    gap = gaps[np.arange(nt), ob]
-                    rows_from(
-                        j2,
-                        normals[np.arange(nt), ob],
-                        gap,
-                        st.clearance,
-                        qa,
-                        sl,
-                        gap < _ACTIVATION,
-                    )
-                    r += 1
-            # Above the table: z - J_z dq >= radius + clearance.
-            c_z = path.probes[ts, i, 2]
-            G[:, r, sl] = j2[:, 1]
-            h[:, r] = radius + st.clearance - c_z + np.einsum("tc,tc->t", j2[:, 1], qa)
-            r += 1
-        # The fingertips (at the grasp centre, either side of the image plane, so they pass the
-        # blocks in front and behind) stay above the table top: z + J_z dq >= 0.
-        tips_z = path.jl[ts, 2]
-        G[:, r, sl] = tips_z
-        h[:, r] = -path.p[ts, 2] + np.einsum("tc,tc->t", tips_z, qa)
-        r += 1
-        for b, (corners, cj) in enumerate(zip(path.corners, path.corner_j, strict=True)):
-            corners, cj = corners[ts], cj[ts]
-            skip = collisions.skips[a][b][ts]
-            gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
-            normals = it.held_normals[a][b][ts]
-            order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
-            for slot in range(order.shape[1]):
-                ob = order[:, slot]
-                gap = gaps[np.arange(nt), ob]
-                normal = normals[np.arange(nt), ob]
-                support = np.einsum("tcj,tj->tc", it.rects[ob], normal).max(axis=1)
-                for c in range(4):
-                    # normal . corner >= support + tolerance, linearised.
-                    rows_from(
-                        cj[:, c],
-                        normal,
-                        np.einsum("tj,tj->t", normal, corners[:, c]) - support,
-                        st.tolerance,
-                        qa,
-                        sl,
-                        gap < _ACTIVATION,
-                    )
-                    r += 1
-            on_table = ~skip[:, m]
-            for c in range(4):
-                rows_from(
-                    cj[:, c], np.tile([0.0, 1.0], (nt, 1)), corners[:, c, 1], 0.0, qa, sl, on_table
-                )
-                r += 1
+        _probe_rows(out, st, it, a)
+        for b in range(len(path.corners)):
+            _held_rows(out, st, it, a, b, collisions.skips[a][b][ts])
         # Planarity of a loaded hand: the closing axis y_h stays on world y, so the held
         # blocks stay in the image plane; linearised via d(y_h) = omega x y_h.
         if am.held:
             y_h = path.rot[ts, :, 1]
             jw = -np.einsum("tij,tjc->tic", skew(y_h), path.ja[ts])[:, [0, 2]]
-            P[:, 2 * a : 2 * a + 2, sl] = jw
-            pv[:, 2 * a : 2 * a + 2] = np.einsum("tic,tc->ti", jw, qa) - y_h[:, [0, 2]]
-    # Blocks held by the two moving hands stay apart (unless they touch at that end).
-    if collisions.pairs:
-        flat = [
-            (6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))
-        ]
-        for (i, j), touch in collisions.pairs.items():
-            (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
-            s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
-            gap, nrm = it.pair_clearance((i, j))
-            gap, nrm = gap[ts], nrm[ts]
-            active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
-            cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
-            star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
-            cb_star = cb[np.arange(nt), star]
-            nb = np.einsum("tj,tjc->tc", nrm, jb[np.arange(nt), star])
-            ca, ja = p0.corners[b0][ts], p0.corner_j[b0][ts]
-            q0, q1 = p0.qa[ts], p1.qa[ts]
-            for c in range(4):
-                na = np.einsum("tj,tjc->tc", nrm, ja[:, c])
-                G[:, r, s0] = np.where(active[:, None], na, 0.0)
-                G[:, r, s1] = np.where(active[:, None], -nb, 0.0)
-                # Twice the margin of a single block's row: a pair row linearises both arms, so
-                # its linearisation error is about the sum of two.
-                value = (
-                    2 * st.tolerance
-                    - np.einsum("tj,tj->t", nrm, ca[:, c] - cb_star)
-                    + np.einsum("tc,tc->t", na, q0)
-                    - np.einsum("tc,tc->t", nb, q1)
+            P[:, 2 * a : 2 * a + 2, 6 * a : 6 * a + 6] = jw
+            pv[:, 2 * a : 2 * a + 2] = np.einsum("tic,tc->ti", jw, path.qa[ts]) - y_h[:, [0, 2]]
+    _pair_rows(out, st, it, collisions.pairs)
+    _cross_rows(out, st, it, collisions.cross)
+    _separation_row(out, st, it)
+    assert out.r == rows, (out.r, rows)
+    return out.G, out.h, P, pv
+
+
+def _probe_rows(out: _Rows, st: TrajectorySettings, it: Iterate, a: int) -> None:
+    """Arm ``a``'s palm and wrist out of the nearest obstacles and above the table, and its
+    fingertips above the table."""
+    ts, path = out.ts, it.arms[a]
+    nt, sl, qa = len(ts), slice(6 * a, 6 * a + 6), path.qa[ts]
+    for i, (_, radius) in enumerate(probe_offsets()):
+        j2 = path.probe_j[ts, i][:, [0, 2]]
+        if len(it.rects):
+            gaps = it.probe_gaps[a][ts, i]
+            normals = it.probe_normals[a][ts, i]
+            order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+            for slot in range(order.shape[1]):
+                ob = order[:, slot]
+                gap = gaps[np.arange(nt), ob]
+                out.linear(
+                    j2, normals[np.arange(nt), ob], gap, st.clearance, qa, sl, gap < _ACTIVATION
                 )
-                h[:, r] = np.where(active, value, _VOID)
-                r += 1
-    # A palm or wrist stays out of the block the other moving hand holds: the probe and the
-    # block's point nearest it, each linearised in its own arm's joints.
-    for (a, i, b, j), touch in collisions.cross.items():
+        # Above the table: z - J_z dq >= radius + clearance.
+        r = out.take()
+        c_z = path.probes[ts, i, 2]
+        out.G[:, r, sl] = j2[:, 1]
+        out.h[:, r] = radius + st.clearance - c_z + np.einsum("tc,tc->t", j2[:, 1], qa)
+    # The fingertips (at the grasp centre, either side of the image plane, so they pass the
+    # blocks in front and behind) stay above the table top: z + J_z dq >= 0.
+    r = out.take()
+    tips_z = path.jl[ts, 2]
+    out.G[:, r, sl] = tips_z
+    out.h[:, r] = -path.p[ts, 2] + np.einsum("tc,tc->t", tips_z, qa)
+
+
+def _held_rows(
+    out: _Rows, st: TrajectorySettings, it: Iterate, a: int, b: int, skip: np.ndarray
+) -> None:
+    """The corners of arm ``a``'s held block ``b`` out of the nearest obstacles and above the
+    table, except where ``skip`` (T-1, M + 1) exempts them."""
+    ts, path = out.ts, it.arms[a]
+    nt, m, sl, qa = len(ts), len(it.rects), slice(6 * a, 6 * a + 6), path.qa[ts]
+    corners, cj = path.corners[b][ts], path.corner_j[b][ts]
+    gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
+    normals = it.held_normals[a][b][ts]
+    order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+    for slot in range(order.shape[1]):
+        ob = order[:, slot]
+        gap = gaps[np.arange(nt), ob]
+        normal = normals[np.arange(nt), ob]
+        support = np.einsum("tcj,tj->tc", it.rects[ob], normal).max(axis=1)
+        for c in range(4):
+            # normal . corner >= support + tolerance, linearised.
+            out.linear(
+                cj[:, c],
+                normal,
+                np.einsum("tj,tj->t", normal, corners[:, c]) - support,
+                st.tolerance,
+                qa,
+                sl,
+                gap < _ACTIVATION,
+            )
+    on_table = ~skip[:, m]
+    for c in range(4):
+        out.linear(cj[:, c], np.tile([0.0, 1.0], (nt, 1)), corners[:, c, 1], 0.0, qa, sl, on_table)
+
+
+def _pair_rows(out: _Rows, st: TrajectorySettings, it: Iterate, pairs: dict) -> None:
+    """Blocks held by the two moving hands stay apart (unless they touch at that end)."""
+    if not pairs:
+        return
+    ts = out.ts
+    nt = len(ts)
+    flat = [(6 * a, path, b) for a, path in enumerate(it.arms) for b in range(len(path.corners))]
+    for (i, j), touch in pairs.items():
+        (o0, p0, b0), (o1, p1, b1) = flat[i], flat[j]
+        s0, s1 = slice(o0, o0 + 6), slice(o1, o1 + 6)
+        gap, nrm = it.pair_clearance((i, j))
+        gap, nrm = gap[ts], nrm[ts]
+        active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
+        cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
+        star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
+        cb_star = cb[np.arange(nt), star]
+        nb = np.einsum("tj,tjc->tc", nrm, jb[np.arange(nt), star])
+        ca, ja = p0.corners[b0][ts], p0.corner_j[b0][ts]
+        q0, q1 = p0.qa[ts], p1.qa[ts]
+        for c in range(4):
+            r = out.take()
+            na = np.einsum("tj,tjc->tc", nrm, ja[:, c])
+            out.G[:, r, s0] = np.where(active[:, None], na, 0.0)
+            out.G[:, r, s1] = np.where(active[:, None], -nb, 0.0)
+            # Twice the margin of a single block's row: a pair row linearises both arms, so
+            # its linearisation error is about the sum of two.
+            value = (
+                2 * st.tolerance
+                - np.einsum("tj,tj->t", nrm, ca[:, c] - cb_star)
+                + np.einsum("tc,tc->t", na, q0)
+                - np.einsum("tc,tc->t", nb, q1)
+            )
+            out.h[:, r] = np.where(active, value, _VOID)
+
+
+def _cross_rows(out: _Rows, st: TrajectorySettings, it: Iterate, cross: dict) -> None:
+    """A palm or wrist stays out of the block the other moving hand holds: the probe and the
+    block's point nearest it, each linearised in its own arm's joints."""
+    ts = out.ts
+    for (a, i, b, j), touch in cross.items():
+        r = out.take()
         gap, nrm, nearest = (v[ts] for v in it.cross_clearance((a, i, b, j)))
         active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
         pa, pb = it.arms[a], it.arms[b]
@@ -174,38 +212,39 @@ def assemble(spec, it: Iterate, collisions: CollisionSet, rows: int):
         jb = pb.point_jacobians(offset[:, None], ts)[:, 0][:, [0, 2]]
         na = np.einsum("tj,tjc->tc", nrm, pa.probe_j[ts, i][:, [0, 2]])
         nb = np.einsum("tj,tjc->tc", nrm, jb)
-        G[:, r, 6 * a : 6 * a + 6] = np.where(active[:, None], na, 0.0)
-        G[:, r, 6 * b : 6 * b + 6] = np.where(active[:, None], -nb, 0.0)
+        out.G[:, r, 6 * a : 6 * a + 6] = np.where(active[:, None], na, 0.0)
+        out.G[:, r, 6 * b : 6 * b + 6] = np.where(active[:, None], -nb, 0.0)
         value = (
             st.clearance
             - gap
             + np.einsum("tc,tc->t", na, pa.qa[ts])
             - np.einsum("tc,tc->t", nb, pb.qa[ts])
         )
-        h[:, r] = np.where(active, value, _VOID)
-        r += 1
-    # Palm separation: between the two moving palms, or from the idle one.
+        out.h[:, r] = np.where(active, value, _VOID)
+
+
+def _separation_row(out: _Rows, st: TrajectorySettings, it: Iterate) -> None:
+    """Palm separation: between the two moving palms, or from the idle one."""
+    ts = out.ts
+    r = out.take()
     palm = [
         (6 * a, path.probes[ts, 0], path.probe_j[ts, 0], path.qa[ts])
         for a, path in enumerate(it.arms)
     ]
-    others = [(None, np.broadcast_to(p, (nt, 3)), None, None) for p in it.idle_palms]
+    others = [(None, np.broadcast_to(p, (len(ts), 3)), None, None) for p in it.idle_palms]
     (o0, c0, j0, q0), (o1, c1, j1, q1) = (palm + others)[:2]
     d = c0 - c1
     dist = np.linalg.norm(d, axis=1)
     nrm = d / np.maximum(dist, _LEAST_DISTANCE)[:, None]
     active = dist < st.separation + _ACTIVATION
     n0 = np.einsum("ti,tic->tc", nrm, j0)
-    G[:, r, o0 : o0 + 6] = np.where(active[:, None], n0, 0.0)
+    out.G[:, r, o0 : o0 + 6] = np.where(active[:, None], n0, 0.0)
     value = st.separation - dist + np.einsum("tc,tc->t", n0, q0)
     if o1 is not None:
         n1 = np.einsum("ti,tic->tc", nrm, j1)
-        G[:, r, o1 : o1 + 6] = np.where(active[:, None], -n1, 0.0)
+        out.G[:, r, o1 : o1 + 6] = np.where(active[:, None], -n1, 0.0)
         value = value - np.einsum("tc,tc->t", n1, q1)
-    h[:, r] = np.where(active, value, _VOID)
-    r += 1
-    assert r == rows, (r, rows)
-    return G, h, P, pv
+    out.h[:, r] = np.where(active, value, _VOID)
 
 
 def _exempt_near_touch(
