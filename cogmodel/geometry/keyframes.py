@@ -7,7 +7,7 @@
   possible, their current ones), and that inverse kinematics reaches (at the Fix too).
 * Place(obj, table): the free table place nearest to where the block was picked up (the proxy for
   least effort: the hand travels least), in the stable orientation nearest to the block's current
-  one, at least ``gap`` away from every other block and within the table's usable stretch.
+  one, at least ``place_gap`` away from every other block and within the table's usable stretch.
 * Place(obj, X): centred on X's upper face, turned to X's orientation (modulo quarter turns).
 * Fix(obj, support): the block's pose in the target scene.
 Blocks in ``carried`` ride along at their poses relative to the hand, fixed at the grasp.
@@ -260,13 +260,13 @@ def release_keyframe(
     problem: Problem,
     seed: np.ndarray,
     clearance: float,
-    gap: float,
+    place_gap: float,
     in_flight: frozenset[str] = frozenset(),
     done: tuple[Keyframe, ...] = (),
 ) -> Keyframe:
     """The keyframe of Place/Fix: where the held blocks go and the hand pose that puts them there.
 
-    ``scene`` holds the held blocks at the hand's current pose; ``gap`` is the free space kept
+    ``scene`` holds the held blocks at the hand's current pose; ``place_gap`` is the free space kept
     around a block placed on the table; ``in_flight``: blocks the other hand is moving at the
     same time (their current poses are about to change, so they block nothing, unless ``done``
     has put them at their new places). ``done``: the keyframes the other hand reaches at the
@@ -317,11 +317,11 @@ def release_keyframe(
         if move.kind == "place" and move.support == TABLE:
             # A parking place keeps clear of the blocks and of every block's target place but
             # its own (a passenger parked on its own target is fine, on another's is not).
-            blocker = _overlap(placed, scene, held, gap) or next(
+            blocker = _overlap(placed, scene, held, place_gap) or next(
                 (
                     b
                     for n, p in placed.items()
-                    if (b := _overlap({n: p}, problem.target, {n}, gap)) is not None
+                    if (b := _overlap({n: p}, problem.target, {n}, place_gap)) is not None
                 ),
                 None,
             )

@@ -197,18 +197,21 @@ def _give_way(
 def _rise_over(load: list[Block], placed: list[Block], settings: GeometrySettings) -> float | None:
     """How far a held load must rise to clear released blocks it overlaps (at their final
     poses or a set-down height above): over their tops by the lift and the place gap."""
-    gap = settings.place_gap
     lifted = [b.moved(shifted(b.pose, 0.0, settings.lift)) for b in placed]
     hit = [
         p
         for p, up in zip(placed, lifted, strict=True)
-        if any(contact(b.corners(), o.corners()).gap < gap for b in load for o in (p, up))
+        if any(
+            contact(b.corners(), o.corners()).gap < settings.place_gap
+            for b in load
+            for o in (p, up)
+        )
     ]
     if not hit:
         return None
     top = max(float(c[:, 1].max()) for p in hit for c in [p.corners()])
     bottom = min(float(c[:, 1].min()) for b in load for c in [b.corners()])
-    return top - bottom + settings.lift + gap
+    return top - bottom + settings.lift + settings.place_gap
 
 
 def advance(
