@@ -38,7 +38,7 @@ from cogmodel.geometry.trajectory import (
     TrajectorySettings,
     solve_segment,
 )
-from cogmodel.scene import TABLE, Block, Pose, Problem, Scene, relations
+from cogmodel.scene import TABLE, Block, Pose, Problem, Relations, Scene, relations
 from cogmodel.scene.planar import contact
 from cogmodel.symbolic.plan import Move, Plan
 
@@ -225,6 +225,31 @@ def advance(
     bad = _check(state, moves)
     if bad is not None:
         return StepOutcome(False, bad, state)
+    try:
+        keyframes = _keyframes(state, moves, problem, settings)
+    except KeyframeError as exc:
+        return StepOutcome(False, str(exc), state)
+    arms, exempt = _arm_motions(state, moves, keyframes, settings)
+    moving_held = {n for am in arms for b, _ in am.held for n in [b.name]}
+    spec = SegmentSpec(
+        tuple(arms),
+        state.q,
+        tuple(b for b in state.scene.blocks if b.name not in moving_held),
+        tuple(sorted(exempt)),
+        settings.trajectory,
+    )
+    seg = solve_segment(spec)
+    if not seg.ok:
+        return StepOutcome(False, seg.reason, state, seg)
+    new_state = _next_state(state, moves, keyframes, arms, seg)
+    return StepOutcome(True, "", new_state, seg, seg.effort, seg.work)
+
+
+def _keyframes(
+    state: MotionState, moves: tuple[Move, ...], problem: Problem, settings: GeometrySettings
+) -> dict[str, Keyframe]:
+    """The keyframe of each move, chosen one after the other so that each keeps clear of those
+    chosen before (raises :class:`KeyframeError` for a move that has none)."""
     rob = robot()
     q = np.array(state.q)
     scene = state.scene
@@ -236,52 +261,81 @@ def advance(
     # for that hand.
     fixing = any(m.kind == "fix" for m in moves)
     parking = {m.hand for m in moves if fixing and m.kind == "place" and m.support == TABLE}
-    try:
-        for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind == "grasp", m.hand)):
-            seed = q[rob.arm_dofs(m.hand)]
-            clearance = settings.trajectory.clearance
-            if m.kind == "grasp":
-                avoid = tuple(p for a, p in palms.items() if a != m.hand)
-                kf = grasp_keyframe(
-                    m.hand,
-                    m,
-                    scene,
-                    problem,
-                    seed,
-                    clearance,
-                    settings.trajectory.separation,
-                    avoid,
-                )
-            else:
-                grasp = state.grasp(m.hand)
-                assert grasp is not None
-                in_flight = frozenset(
-                    n
-                    for other in moves
-                    if other.hand != m.hand and other.kind != "grasp"
-                    for n in state.grasp(other.hand).names
-                )
-                args = (m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap)
-                done = tuple(keyframes.values())
-                try:
-                    kf = release_keyframe(*args, in_flight, done)
-                except KeyframeError:
-                    # An idle hand's load in the way is lifted clear of the release (below).
-                    idle_load = frozenset(
-                        n
-                        for a, g in state.grasps
-                        if a not in {x.hand for x in moves}
-                        for n in g.names
-                    )
-                    if not idle_load:
-                        raise
-                    kf = release_keyframe(*args, in_flight | idle_load, done)
-                scene = scene.with_poses(dict(kf.placed))
-            keyframes[m.hand] = kf
-            palms[m.hand] = probes(kf.hand)[0][0]
-    except KeyframeError as exc:
-        return StepOutcome(False, str(exc), state)
+    for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind == "grasp", m.hand)):
+        seed = q[rob.arm_dofs(m.hand)]
+        if m.kind == "grasp":
+            avoid = tuple(p for a, p in palms.items() if a != m.hand)
+            kf = grasp_keyframe(
+                m.hand,
+                m,
+                scene,
+                problem,
+                seed,
+                settings.trajectory.clearance,
+                settings.trajectory.separation,
+                avoid,
+            )
+        else:
+            kf = _release(state, m, moves, scene, problem, seed, settings, keyframes)
+            scene = scene.with_poses(dict(kf.placed))
+        keyframes[m.hand] = kf
+        palms[m.hand] = probes(kf.hand)[0][0]
+    return keyframes
 
+
+def _release(
+    state: MotionState,
+    m: Move,
+    moves: tuple[Move, ...],
+    scene: Scene,
+    problem: Problem,
+    seed: np.ndarray,
+    settings: GeometrySettings,
+    keyframes: dict[str, Keyframe],
+) -> Keyframe:
+    """The keyframe of a Place or Fix among the blocks the other hand moves at the same time
+    (``keyframes``: those chosen so far); if an idle hand's load is in the way, among the
+    places it would leave when lifted clear (see :func:`_give_way`)."""
+    grasp = state.grasp(m.hand)
+    assert grasp is not None
+    in_flight = frozenset(
+        n
+        for other in moves
+        if other.hand != m.hand and other.kind != "grasp"
+        for n in state.grasp(other.hand).names
+    )
+    clearance = settings.trajectory.clearance
+    args = (m.hand, m, grasp, scene, problem, seed, clearance, settings.place_gap)
+    done = tuple(keyframes.values())
+    try:
+        return release_keyframe(*args, in_flight, done)
+    except KeyframeError:
+        # An idle hand's load in the way is lifted clear of the release (by _give_way).
+        idle_load = frozenset(
+            n for a, g in state.grasps if a not in {x.hand for x in moves} for n in g.names
+        )
+        if not idle_load:
+            raise
+        return release_keyframe(*args, in_flight | idle_load, done)
+
+
+def _disturbed(rel: Relations, grasp: Grasp) -> set[str]:
+    """Blocks resting on a held block but not held: the move disturbs them (exempt from the
+    segment's collision rows)."""
+    return {b for n in grasp.names for b in rel.supported_by(n)} - set(grasp.names)
+
+
+def _arm_motions(
+    state: MotionState,
+    moves: tuple[Move, ...],
+    keyframes: dict[str, Keyframe],
+    settings: GeometrySettings,
+) -> tuple[list[ArmMotion], set[str]]:
+    """The segment's arm motions, by arm: each moving hand from its start to its keyframe, with
+    its waypoints (depart from a held load's support or a released block, arrive at the
+    keyframe), and the idle arms that give way; with the blocks their loads disturb."""
+    rob = robot()
+    q = np.array(state.q)
     arms = []
     exempt: set[str] = set()
     rel = relations(state.scene)
@@ -293,8 +347,7 @@ def advance(
         if grasp is not None:
             held = tuple((state.scene.block(n), r) for n, r in grasp.held)
             depart: tuple[float, float] | None = (0.0, settings.lift)
-            for n in grasp.names:
-                exempt |= set(rel.supported_by(n)) - set(grasp.names)
+            exempt |= _disturbed(rel, grasp)
         else:
             held = ()
             depart = _offset(start_hand, settings.approach) if m.hand in state.at_block else None
@@ -328,22 +381,22 @@ def advance(
         if way is not None:
             arms.append(way)
             g = state.grasp(arm)
-            for n in g.names if g is not None else ():
-                exempt |= set(rel.supported_by(n)) - set(g.names)
+            if g is not None:
+                exempt |= _disturbed(rel, g)
     arms.sort(key=lambda am: am.arm)
-    moving_held = {n for am in arms for b, _ in am.held for n in [b.name]}
-    spec = SegmentSpec(
-        tuple(arms),
-        state.q,
-        tuple(b for b in state.scene.blocks if b.name not in moving_held),
-        tuple(sorted(exempt)),
-        settings.trajectory,
-    )
-    seg = solve_segment(spec)
-    if not seg.ok:
-        return StepOutcome(False, seg.reason, state, seg)
-    effort, work = seg.effort, seg.work
+    return arms, exempt
 
+
+def _next_state(
+    state: MotionState,
+    moves: tuple[Move, ...],
+    keyframes: dict[str, Keyframe],
+    arms: list[ArmMotion],
+    seg: Segment,
+) -> MotionState:
+    """The state at the end of a feasible segment: the joints at its end, the released blocks
+    at their places (and loads lifted out of the way at theirs), the grasps made, and the hands
+    that released a block marked as at it."""
     grasps = dict(state.grasps)
     moved = {am.arm for am in arms}
     at_block = [a for a in state.at_block if a not in moved]
@@ -361,14 +414,12 @@ def advance(
             grasps.pop(m.hand)
             final_poses.update(dict(kf.placed))
             at_block.append(m.hand)
-    new_scene = state.scene.with_poses(final_poses)
-    new_state = MotionState(
+    return MotionState(
         tuple(float(v) for v in seg.q[-1]),
-        new_scene,
+        state.scene.with_poses(final_poses),
         tuple(sorted(grasps.items())),
         tuple(sorted(at_block)),
     )
-    return StepOutcome(True, "", new_state, seg, effort, work)
 
 
 @dataclass(frozen=True, eq=False)
