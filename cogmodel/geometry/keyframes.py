@@ -39,6 +39,8 @@ _FINE_GRID = (
     (0.0, 0.015, -0.015, 0.03, -0.03, 0.04, -0.04),
     tuple(k * 0.25 * sign for k in range(6) for sign in ((1,) if k == 0 else (1, -1))),
 )
+#: Spacing (m) of the table places a Place(obj, table) tries.
+_PLACE_STEP = 0.005
 
 
 @dataclass(frozen=True)
@@ -273,38 +275,13 @@ def release_keyframe(
     same time (chosen first): a parking place keeps the blocks clear of its palm and wrist
     there, and this hand clear of the blocks they release.
     """
-    obj = scene.block(move.obj)
     # A block the other hand releases at the same time, already at its new place in ``scene``,
     # blocks like any other.
     released = {n for kf in done for n, _ in kf.placed}
     held = set(grasp.names) | (in_flight - released)
     others = [b for b in scene.blocks if b.name not in held]
     tol = scene.tolerances
-    if move.kind == "fix":
-        target = problem.target.block(move.obj).pose
-        # A lone box looks the same turned half a revolution: of the two turns, the one the
-        # hand reaches with the least tilt first.
-        turns = (0.0, math.pi) if len(grasp.held) == 1 else (0.0,)
-        goals = sorted(
-            (Pose(target.x, target.z, target.angle + k) for k in turns),
-            key=lambda pose: abs(wrap(grasp.hand_for(pose).angle)),
-        )
-        what = f"fix {move.obj}"
-    elif move.support == TABLE:
-        angle = stable_angles(obj.pose.angle)[0]
-        table = scene.table
-        x_min = table.x_min + _extent(obj, angle, np.array([1.0, 0.0]))
-        x_max = table.x_max - _extent(obj, angle, np.array([1.0, 0.0]))
-        z = _extent(obj, angle, np.array([0.0, 1.0]))
-        xs = np.arange(x_min, x_max + 1e-9, 0.005)
-        xs = xs[np.argsort(np.abs(xs - obj.pose.x), kind="stable")]
-        goals = [Pose(float(x), z, angle) for x in xs]
-        what = f"place {move.obj} on the table"
-    else:
-        if move.support not in scene.names:
-            raise KeyframeError(f"cannot place {move.obj} on unknown {move.support!r}")
-        goals = [on_top_pose(obj, scene.block(move.support))]
-        what = f"place {move.obj} on {move.support}"
+    goals, what = _release_goals(move, grasp, scene, problem)
     reason = default = f"no free place to {what}"
     for goal in goals:
         hand = grasp.hand_for(goal)
@@ -353,3 +330,38 @@ def release_keyframe(
             continue
         return Keyframe(hand, q, None, tuple(placed.items()))
     raise KeyframeError(reason)
+
+
+def _release_goals(
+    move: Move, grasp: Grasp, scene: Scene, problem: Problem
+) -> tuple[list[Pose], str]:
+    """The poses of ``move.obj`` that a Place/Fix tries, best first, and what the move does
+    (for the reasons): the target pose (a lone box either way round, the one with the least
+    tilt first), the table places nearest the block's current place, or on top of the support."""
+    obj = scene.block(move.obj)
+    if move.kind == "fix":
+        target = problem.target.block(move.obj).pose
+        # A lone box looks the same turned half a revolution: of the two turns, the one the
+        # hand reaches with the least tilt first.
+        turns = (0.0, math.pi) if len(grasp.held) == 1 else (0.0,)
+        goals = sorted(
+            (Pose(target.x, target.z, target.angle + k) for k in turns),
+            key=lambda pose: abs(wrap(grasp.hand_for(pose).angle)),
+        )
+        what = f"fix {move.obj}"
+    elif move.support == TABLE:
+        angle = stable_angles(obj.pose.angle)[0]
+        table = scene.table
+        x_min = table.x_min + _extent(obj, angle, np.array([1.0, 0.0]))
+        x_max = table.x_max - _extent(obj, angle, np.array([1.0, 0.0]))
+        z = _extent(obj, angle, np.array([0.0, 1.0]))
+        xs = np.arange(x_min, x_max + 1e-9, _PLACE_STEP)  # x_max included
+        xs = xs[np.argsort(np.abs(xs - obj.pose.x), kind="stable")]
+        goals = [Pose(float(x), z, angle) for x in xs]
+        what = f"place {move.obj} on the table"
+    else:
+        if move.support not in scene.names:
+            raise KeyframeError(f"cannot place {move.obj} on unknown {move.support!r}")
+        goals = [on_top_pose(obj, scene.block(move.support))]
+        what = f"place {move.obj} on {move.support}"
+    return goals, what
