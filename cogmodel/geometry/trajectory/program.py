@@ -36,6 +36,12 @@ def _repeat_rows(n: int, times: int) -> sparse.csr_matrix:
     return sparse.kron(sparse.identity(n), np.ones((times, 1))).tocsr()
 
 
+def max_steps(n_arms: int, settings: TrajectorySettings) -> np.ndarray:
+    """Largest joint change per step (6 * n_arms,) of the moving arms: their velocity limits
+    (both arms alike) over one time step."""
+    return np.tile(robot().velocity[robot().arm_dofs("handL")], n_arms) * settings.dt
+
+
 class Program:
     """The parametrised QP for a structure; re-solved with new Parameter values each iteration.
 
@@ -75,8 +81,7 @@ class Program:
         objective = cp.quad_form(self.x, self.smoothness, assume_PSD=True) + (
             PLANAR_WEIGHT * cp.sum_squares(residual)
         )
-        vmax = robot().velocity[robot().arm_dofs("handL")]
-        vstep = np.ones((T, 1)) @ (np.tile(vmax, n_arms) * settings.dt).reshape(1, n)
+        vstep = np.ones((T, 1)) @ max_steps(n_arms, settings).reshape(1, n)
         step = Q[1:] - Q[:-1]
         cons = [
             Q[0] == self.q0,

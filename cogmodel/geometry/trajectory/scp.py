@@ -20,6 +20,7 @@ from cogmodel.geometry.trajectory.program import (
     PLANAR_WEIGHT,
     TILT_FREE,
     Program,
+    max_steps,
     program_for,
     smoothness,
 )
@@ -263,7 +264,7 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
     if out is Q:
         return Q
     qa = out[:, dofs]
-    vmax = np.tile(robot().velocity[robot().arm_dofs("handL")], len(spec.arms)) * st.dt
+    vmax = max_steps(len(spec.arms), st)
     within = np.all(qa >= limits[0] - _LIMIT_SLACK) and np.all(qa <= limits[1] + _LIMIT_SLACK)
     if not within or np.any(np.abs(np.diff(qa, axis=0)) > vmax * (1 + _LIMIT_SLACK)):
         return Q
