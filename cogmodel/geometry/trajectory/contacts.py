@@ -1,5 +1,5 @@
-"""What touches what at the ends of a segment: such bodies are exempt from each other's
-collision rows near that end, while they part or meet."""
+"""What a segment's collision rows are about (:class:`CollisionSet`), and what touches what at
+its ends: such bodies are exempt from each other's rows near that end, while they part or meet."""
 
 from __future__ import annotations
 
