@@ -16,7 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from cogmodel.geometry.robot import robot
+from cogmodel.geometry.robot import LEFT, robot
 
 #: Convergence: grasp centre within 0.1 mm and orientation within 1 mrad of the goal.
 POSITION_TOLERANCE = 1e-4
@@ -216,7 +216,7 @@ _EQUIVALENT_SHIFTS = {keep: _shifts(keep) for keep in (False, True)}
 
 def _seeds(arm: str) -> tuple[tuple[float, ...], ...]:
     """Fallback seeds: elbow-up postures reaching in front of, across and away from the body."""
-    side = 1.0 if arm == "handL" else -1.0
+    side = 1.0 if arm == LEFT else -1.0
     return tuple(
         (side * yaw, pitch, flex, 0.0, wrist, side * roll)
         for yaw, pitch, flex, wrist, roll in (

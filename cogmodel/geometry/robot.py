@@ -39,7 +39,11 @@ from functools import cache
 import dartpy as dart
 import numpy as np
 
-ARMS: tuple[str, ...] = ("handL", "handR")
+from cogmodel.symbolic.names import HANDS
+
+#: The arms, named as the planner names its hands (left first).
+ARMS: tuple[str, ...] = HANDS
+LEFT = HANDS[0]
 ARM_JOINTS: tuple[str, ...] = (
     "shoulder_yaw",
     "shoulder_pitch",
@@ -109,7 +113,7 @@ def arm_chain(
 ) -> tuple[list[tuple[float, float, float]], list[tuple[int, int, int]]]:
     """The arm's kinematic chain: each joint's offset from its parent and its axis, in
     :data:`ARM_JOINTS` order (also what the KOMO benchmark rebuilds the same robot from)."""
-    side = 1.0 if arm == "handL" else -1.0
+    side = 1.0 if arm == LEFT else -1.0
     offsets = [
         (side * spec.shoulder_half_width, 0.0, spec.shoulder_z),
         (0.0, 0.0, 0.0),
@@ -143,7 +147,7 @@ class Robot:
         self.palm_offset = np.array([0.0, -spec.hand[0], 0.0])
         self._dofs: dict[str, np.ndarray] = {}
         for arm in ARMS:
-            side = 1.0 if arm == "handL" else -1.0
+            side = 1.0 if arm == LEFT else -1.0
             parent = torso
             offsets, axes = arm_chain(spec, arm)
             links = [
@@ -257,7 +261,7 @@ class Robot:
         """
         q = np.zeros(self.n)
         for arm in ARMS:
-            side = 1.0 if arm == "handL" else -1.0
+            side = 1.0 if arm == LEFT else -1.0
             q[self._dofs[arm]] = (side * 0.1379, -1.0206, 2.0137, 0.0, 0.5777, side * 1.4334)
             q[self.finger_dofs[arm]] = FINGER_OPEN
         return q

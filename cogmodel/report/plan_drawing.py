@@ -17,7 +17,7 @@ from cogmodel.geometry import ARMS, Motion, robot
 from cogmodel.report.drawing import draw_scene
 from cogmodel.scene import Problem
 
-ARM_COLOURS = {"handL": "#4c72b0", "handR": "#dd8452"}
+ARM_COLOURS = dict(zip(ARMS, ("#4c72b0", "#dd8452"), strict=True))
 
 
 def _draw_arms(ax, q: np.ndarray) -> None:

@@ -10,7 +10,7 @@ import numpy as np
 from scipy import sparse
 
 from cogmodel.geometry import qp
-from cogmodel.geometry.robot import robot
+from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.segment import TrajectorySettings
 
 PLANAR_WEIGHT = 1.0
@@ -39,7 +39,7 @@ def _repeat_rows(n: int, times: int) -> sparse.csr_matrix:
 def max_steps(n_arms: int, settings: TrajectorySettings) -> np.ndarray:
     """Largest joint change per step (6 * n_arms,) of the moving arms: their velocity limits
     (both arms alike) over one time step."""
-    return np.tile(robot().velocity[robot().arm_dofs("handL")], n_arms) * settings.dt
+    return np.tile(robot().velocity[robot().arm_dofs(ARMS[0])], n_arms) * settings.dt
 
 
 class Program:

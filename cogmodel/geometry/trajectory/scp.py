@@ -10,7 +10,7 @@ import numpy as np
 
 from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.frames import compose, planar_hand
-from cogmodel.geometry.robot import robot
+from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.arm_path import EndPoses, Iterate, end_errors
 from cogmodel.geometry.trajectory.constraints import assemble, collision_rows, violations
 from cogmodel.geometry.trajectory.contacts import CollisionSet, collision_set
@@ -274,7 +274,7 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
 def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
     rob = robot()
     hands = {}
-    for arm in ("handL", "handR"):
+    for arm in ARMS:
         poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
         hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
     blocks = {}
