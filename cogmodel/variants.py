@@ -7,11 +7,31 @@
 
 A variant is a composition of a :class:`PlanSet`, a :class:`Physics`, a cost
 (:class:`Makespan`, :class:`FullCost`, :class:`Effort`) and a choice rule (:class:`SumRule`,
-:class:`MeanRule`); :data:`PRESETS` holds the named ones.
+:class:`MeanRule`); :data:`PRESETS` holds the named ones. Each part declares its fittable
+:class:`Parameter` s; a variant names them ``"choice.beta"``, ``"cost.fall"``:
+
+    FULL_EFFICIENT.parameters()  # {"cost.multi_block": Parameter(...), ..., "choice.lapse": ...}
+    stricter = FULL_EFFICIENT.with_values({"cost.fall": 2.0, "beta": 3.0})
+    preds["full-efficient"].with_values({"cost.fall": 2.0})  # re-scored, no new rollouts
+
+The choice rules' building blocks (:func:`degenerate` edge cases, :func:`mix_lapse`,
+:func:`normalise_betas`) are here for a new rule to share.
 """
 
-from cogmodel.model.choice import MeanRule, SolutionCosts, SumRule, VariantPredictions
+from cogmodel.model.choice import (
+    P_UNSOLVED,
+    ChoiceRule,
+    MeanRule,
+    SolutionCosts,
+    SumRule,
+    VariantPredictions,
+    check_lapse,
+    degenerate,
+    mix_lapse,
+    normalise_betas,
+)
 from cogmodel.model.costs import EFFORT_UNIT, Effort, FullCost, Makespan
+from cogmodel.model.parameters import BETA_MAX, Parameter, parameters_of, set_values, values_of
 from cogmodel.model.predict import ModelRun, predict, run_model
 from cogmodel.model.variants import (
     EFFORT,
@@ -32,6 +52,7 @@ from cogmodel.model.variants import (
 )
 
 __all__ = [
+    "BETA_MAX",
     "EFFORT",
     "EFFORT_EFFICIENT",
     "EFFORT_UNIT",
@@ -42,20 +63,30 @@ __all__ = [
     "FULL_PYMUNK",
     "PAPER_VARIANTS",
     "PRESETS",
+    "P_UNSOLVED",
     "SYMBOLIC",
     "SYMBOLIC_EFFICIENT",
+    "ChoiceRule",
     "Effort",
     "FullCost",
     "Makespan",
     "MeanRule",
     "ModelRun",
+    "Parameter",
     "Physics",
     "PlanSet",
     "SolutionCosts",
     "SumRule",
     "Variant",
     "VariantPredictions",
+    "check_lapse",
+    "degenerate",
+    "mix_lapse",
+    "normalise_betas",
+    "parameters_of",
     "predict",
     "preset",
     "run_model",
+    "set_values",
+    "values_of",
 ]

@@ -1,7 +1,8 @@
 """Cost parts: what a plan costs, computed from its :class:`PlanOutcome`.
 
 Each cost is a frozen dataclass whose fields are its parameters, so two costs are equal exactly
-when they compute the same thing (and a variant's cache key and report label follow).
+when they compute the same thing (and a variant's cache key and report label follow). The fields
+a fit may change are declared in ``parameters`` (:mod:`cogmodel.model.parameters`).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 from cogmodel.model.outcome import PlanOutcome
+from cogmodel.model.parameters import Parameter
 
 #: Effort (J s) that counts as one cost unit: the mean effort of one timestamp of the surviving
 #: efficient plans under DART, 0.2150 J s over the 464 surviving plans of the 34 problems
@@ -34,6 +36,7 @@ class Makespan:
 
     name: ClassVar[str] = "s"
     needs_geometry: ClassVar[bool] = False
+    parameters: ClassVar[tuple[Parameter, ...]] = ()
 
     def __call__(self, outcome: PlanOutcome) -> float:
         return float(outcome.plan.makespan)
@@ -41,12 +44,21 @@ class Makespan:
 
 @dataclass(frozen=True)
 class FullCost:
-    """f, the paper's full cost: s plus a surcharge per multi-block move and per recovered fall."""
+    """f, the paper's full cost: s plus a surcharge per multi-block move and per recovered fall.
+
+    Both surcharges are in cost units (timestamps of s). Their fitting bounds, [0, 5], run from
+    no surcharge to five timestamps, longer than any detour the planner allows
+    (``max_extra_moves`` 2 adds two timestamps), so the upper bound is "never worth it".
+    """
 
     multi_block: float = 0.5
     fall: float = 0.5
     name: ClassVar[str] = "f"
     needs_geometry: ClassVar[bool] = False
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("multi_block", 0.0, 5.0, "cost per move", "surcharge per multi-block move"),
+        Parameter("fall", 0.0, 5.0, "cost per fall", "surcharge per recovered fall"),
+    )
 
     def __call__(self, outcome: PlanOutcome) -> float:
         plan = outcome.plan
@@ -59,11 +71,19 @@ class FullCost:
 
 @dataclass(frozen=True)
 class Effort:
-    """The motion's effort in units of ``unit`` J s (see :data:`EFFORT_UNIT`)."""
+    """The motion's effort in units of ``unit`` J s (see :data:`EFFORT_UNIT`).
+
+    ``unit`` only rescales every cost, so together with beta only beta / unit is identifiable:
+    fit it with beta fixed, never both (the fitting layer refuses). Bounds [0.01, 10] J s span
+    from about a twentieth to about fifty times :data:`EFFORT_UNIT`.
+    """
 
     unit: float = EFFORT_UNIT
     name: ClassVar[str] = "effort"
     needs_geometry: ClassVar[bool] = True
+    parameters: ClassVar[tuple[Parameter, ...]] = (
+        Parameter("unit", 0.01, 10.0, "J s", "effort that counts as one cost unit"),
+    )
 
     def __post_init__(self) -> None:
         if self.unit <= 0:

@@ -193,6 +193,10 @@ def run_model(
             ids,
             tuple(_solution_costs(i, v, outcomes[i][v.plan_set, mode_of(v)]) for i in ids),
             v.choice,
+            model=v,
+            alive=tuple(
+                tuple(o for o in outcomes[i][v.plan_set, mode_of(v)] if o.survived) for i in ids
+            ),
         )
         for v in variants
     }

@@ -7,12 +7,14 @@ name is a label only; it takes no part in equality, so a renamed copy shares cac
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Literal
 
 from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
+from cogmodel.model.parameters import Parameter, parameters_of, qualify, set_values
 from cogmodel.scene import Problem
 from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
 
@@ -94,9 +96,41 @@ class Variant:
         return replace(self, name=name, **parts)
 
     def describe(self) -> str:
-        return ", ".join(
-            f"{f}={_describe(getattr(self, f))}" for f in ("plan_set", "physics", "cost", "choice")
-        )
+        return ", ".join(f"{f}={_describe(getattr(self, f))}" for f in PARTS)
+
+    def parameters(self) -> dict[str, Parameter]:
+        """Every declared parameter of every part, by qualified name (``"cost.fall"``)."""
+        return {f"{part}.{p.name}": p for part in PARTS for p in parameters_of(getattr(self, part))}
+
+    def values(self) -> dict[str, float]:
+        """The current value of every declared parameter, by qualified name."""
+        return {
+            n: float(getattr(getattr(self, n.split(".")[0]), p.name))
+            for n, p in self.parameters().items()
+        }
+
+    def with_values(self, values: Mapping[str, float]) -> Variant:
+        """This variant (same name) with some parameters changed; ``beta`` and ``lapse`` stand for
+        ``choice.beta`` and ``choice.lapse``. An unknown name or a value out of bounds is a
+        :class:`CogmodelError`."""
+        named = {qualify(n): v for n, v in values.items()}
+        known = self.parameters()
+        unknown = [n for n in named if n not in known]
+        if unknown:
+            raise CogmodelError(
+                f"variant {self.name}: unknown parameter(s) {', '.join(unknown)}; "
+                f"known: {', '.join(known) or 'none'}"
+            )
+        parts: dict[str, object] = {}
+        for part in PARTS:
+            mine = {n.split(".", 1)[1]: v for n, v in named.items() if n.split(".")[0] == part}
+            if mine:
+                parts[part] = set_values(getattr(self, part), mine, f"{part}.")
+        return replace(self, **parts)
+
+
+#: A variant's parts, in the order :meth:`Variant.describe` lists them.
+PARTS: tuple[str, ...] = ("plan_set", "physics", "cost", "choice")
 
 
 def _v(name: str, plans: str, physics: str, cost: Cost) -> Variant:
