@@ -3,6 +3,14 @@
     from cogmodel.fitting import analyse
     result = analyse(predictions, load_human_data(), n_samples=10_000, seed=0)
     result.fits_table()
+    print(result.summary())
+
+Any declared parameters can be fitted, the rest fixed at the variant's values:
+
+    spec = make_spec(predictions["full-efficient"], obs, free=("beta", "cost.fall"))
+    f = fit(spec)
+    print(f.summary())  # values, SEs, profile-likelihood intervals
+    profile(spec, f, "cost.fall")  # the profile log-likelihood on a grid
 
 The pieces are usable alone: :func:`make_spec` + :func:`fit` (one ML fit with a statsmodels
 results object), :func:`cross_validate` (leave one problem out), :func:`draw` + :func:`refit`
@@ -18,6 +26,7 @@ from cogmodel.fitting.analysis import (
     analyse,
     check_data,
     comparison_pairs,
+    fit_record,
 )
 from cogmodel.fitting.bootstrap import (
     BootstrapFit,
@@ -46,6 +55,7 @@ from cogmodel.fitting.fit import (
     rmse,
 )
 from cogmodel.fitting.likelihood import EPS, METHODS, BetaMean, Binomial, Gaussian, likelihood_for
+from cogmodel.fitting.profile import Profile, profile, profile_interval
 
 __all__ = [
     "BETA_GRID",
@@ -68,6 +78,7 @@ __all__ = [
     "HumanAgreement",
     "Observations",
     "Predictions",
+    "Profile",
     "Resamples",
     "analyse",
     "check_data",
@@ -77,11 +88,14 @@ __all__ = [
     "draw",
     "experiments",
     "fit",
+    "fit_record",
     "human_r",
     "likelihood_for",
     "make_spec",
     "pearson_r",
     "percentile_ci",
+    "profile",
+    "profile_interval",
     "refine",
     "refit",
     "rmse",

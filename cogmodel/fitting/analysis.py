@@ -33,6 +33,7 @@ from cogmodel.fitting.fit import (
     make_spec,
     pearson_r,
 )
+from cogmodel.fitting.summary import analysis_summary
 
 #: Paired comparisons the paper's argument rests on (variant a is expected to do better):
 #: the full efficient model against the other three paper models, DART against pymunk physics,
@@ -64,6 +65,13 @@ FIT_COLUMNS = (
     "lapse",
     "likelihood",
     "n_problems",
+    # how each fit was made (appended, so the columns above keep their places)
+    "free",
+    "fixed",
+    "bounds",
+    "beta_ci_low",
+    "beta_ci_high",
+    "optimizer",
 )
 COMPARISON_COLUMNS = (
     "experiment",
@@ -134,9 +142,14 @@ class Analysis:
                     "lapse": f.lapse,
                     "likelihood": f.likelihood,
                     "n_problems": len(f.problems),
+                    **fit_record(f),
                 }
             )
         return pd.DataFrame(rows, columns=list(FIT_COLUMNS))
+
+    def summary(self) -> str:
+        """A compact text table of every fit (see :meth:`Fit.summary` for one in full)."""
+        return analysis_summary(self.fits.values())
 
     def comparisons_table(self) -> pd.DataFrame:
         rows = [c.__dict__ for c in self.comparisons]
@@ -165,6 +178,20 @@ class Analysis:
                     }
                 )
         return pd.DataFrame(rows).sort_values(["experiment", "problem"], kind="stable")
+
+
+def fit_record(f: Fit) -> dict[str, object]:
+    """How a fit was made, as fits.csv states it: free and fixed parameters, bounds, beta's
+    profile-likelihood interval and the optimizer."""
+    lo, hi = f.beta_ci
+    return {
+        "free": " ".join(f.intervals or [n for n in f.params if n in f.units]),
+        "fixed": " ".join(f"{n}={v:g}" for n, v in f.fixed.items()),
+        "bounds": "; ".join(f"{n} [{a:g}, {b:g}]" for n, (a, b) in f.bounds.items()),
+        "beta_ci_low": lo,
+        "beta_ci_high": hi,
+        "optimizer": f.optimizer,
+    }
 
 
 def check_data(predictions: Mapping[str, Predictions], data: pd.DataFrame) -> None:

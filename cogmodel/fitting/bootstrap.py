@@ -3,12 +3,14 @@
 One set of resamples is drawn per analysis and shared by every variant and experiment, so that
 a comparison of two variants is paired: both are refitted on the very same resampled data.
 
-Refitting beta in every sample is a grid search done as matrix algebra: the per-problem
+Refitting in every sample is a grid search done as matrix algebra: the per-problem
 log-likelihood on the parameter grid of :class:`~cogmodel.fitting.fit.FitSpec` is computed once;
 a resample's log-likelihood on the whole grid is then (problem multiplicities) @ (grid matrix),
 and its estimate is the argmax. When participants are resampled too, the data features change per
 sample, and the product runs over (feature, problem) pairs instead. The grid's relative step in
 beta is about 7% (see :data:`~cogmodel.fitting.fit.BETA_GRID`); r hardly moves within a step.
+A fit of other parameters (a cost weight) is refitted on its spec's grid too, whose axes for
+those parameters are coarse (:data:`~cogmodel.fitting.fit.EXTRA_GRID_POINTS`).
 """
 
 from __future__ import annotations
@@ -127,7 +129,7 @@ def refit(spec: FitSpec, samples: Resamples, chunk: int = CHUNK) -> BootstrapFit
     w, values, counts = samples.data_for(obs)
     resampled_data = obs.experiment in samples.values
     p_rows = spec.grid_predictions.reshape(-1, obs.n_problems)[spec.grid_p_index]
-    betas = spec.grid_params[:, 0]
+    betas = spec.grid_beta
     coefs = spec.grid_coefs  # (F, G, I)
     flat = coefs.transpose(0, 2, 1).reshape(-1, coefs.shape[1])  # (F * I, G)
     per_problem = None if resampled_data else spec.grid_loglik_obs().T  # (I, G)

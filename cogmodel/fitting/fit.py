@@ -1,32 +1,56 @@
-"""Maximum-likelihood fits of the temperature beta (and a lapse) per variant and experiment.
+"""Maximum-likelihood fits of any declared parameters of a variant, per variant and experiment.
 
-A fit starts from the best point of a parameter grid (the same grid the bootstrap uses, so a
-multi-modal likelihood cannot trap the optimiser in a poor local optimum), then a statsmodels
-:class:`~statsmodels.base.model.GenericLikelihoodModel` refines it with scipy's bounded L-BFGS-B and
-supplies the log-likelihood, AIC, BIC and standard errors (numerical Hessian). The nuisance
-parameter of the likelihood (beta precision, Gaussian sigma) counts as a parameter in AIC and BIC.
+``FitSpec.free`` names the free parameters (default: beta, and the lapse if asked); every other
+declared parameter stays at the variant's value. A fit starts from the best point of a parameter
+grid (the same grid the bootstrap uses, so a multi-modal likelihood cannot trap the optimiser in a
+poor local optimum), then a statsmodels :class:`~statsmodels.base.model.GenericLikelihoodModel`
+refines it with scipy's bounded L-BFGS-B and supplies the log-likelihood, AIC, BIC and standard
+errors (numerical Hessian). The nuisance parameter of the likelihood (beta precision, Gaussian
+sigma) counts as a parameter in AIC and BIC. Each free parameter also gets a profile-likelihood
+interval (:mod:`cogmodel.fitting.profile`), which respects its bounds where the SE cannot.
+
+Two paths, one interface. Beta alone, or beta and lapse: the grid is :data:`BETA_GRID` (x
+:data:`LAPSE_GRID`), refined on a fine grid (:func:`refine`) before statsmodels. Any other set
+(cost weights, the effort unit, beta fixed): the grid adds a coarse axis per extra parameter (see
+:func:`extra_axis`), statsmodels starts from its best point, and the predictions at each
+parameter vector are re-scored from the surviving outcomes
+(:meth:`~cogmodel.model.choice.VariantPredictions.with_values`). Cross-validation refits each fold
+with L-BFGS-B; the bootstrap refits on the (coarser) grid, as for beta.
 """
 
 from __future__ import annotations
 
+import itertools
 import warnings
-from dataclasses import dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
 from functools import cached_property
 from typing import Any, Protocol
 
 import numpy as np
 from statsmodels.base.model import GenericLikelihoodModel
 
+from cogmodel.errors import CogmodelError
 from cogmodel.fitting.data import Observations, columns_for
 from cogmodel.fitting.likelihood import Likelihood, clip, likelihood_for, loglik_obs
+from cogmodel.fitting.profile import optimise, profile_interval
+from cogmodel.fitting.summary import fit_summary
+from cogmodel.model.choice import BETA, LAPSE, mix_lapse
+from cogmodel.model.parameters import BETA_MAX, Parameter, qualify, short
 
-#: Largest temperature considered; a fit that ends here prefers a deterministic choice.
-BETA_MAX = 50.0
 #: Grid of temperatures: 0 (all solutions equally likely) and 120 log-spaced values up to BETA_MAX.
 BETA_GRID = np.concatenate([[0.0], np.geomspace(0.01, BETA_MAX, 120)])
 #: Grid of lapse rates for variants that fit one.
 LAPSE_GRID = np.linspace(0.0, 0.5, 11)
+#: The fit's upper bound of the lapse (the rule accepts 1): at lapse 1 beta is not identifiable.
 LAPSE_MAX = 0.99
+#: Points of the start grid per extra parameter (neither beta nor the lapse, or the lapse beside
+#: one), by how many extra parameters are free: the grid is their product times BETA_GRID.
+EXTRA_GRID_POINTS = {1: 11, 2: 4}
+EXTRA_GRID_POINTS_MANY = 3
+#: The parameter sets fitted on the original path: grid + :func:`refine` + statsmodels.
+BETA_PATHS = (("choice.beta",), ("choice.beta", "choice.lapse"))
+OPTIMIZER = "statsmodels GenericLikelihoodModel, scipy L-BFGS-B (bounded)"
 
 
 class Predictions(Protocol):
@@ -35,9 +59,15 @@ class Predictions(Protocol):
     variant: str
     problems: tuple[int, ...]
 
-    def p_one(self, betas: np.ndarray | float) -> np.ndarray: ...
+    def p_one(self, betas: np.ndarray | float | None = None) -> np.ndarray: ...
 
     def with_lapse(self, lapse: float) -> Predictions: ...
+
+    def with_values(self, values: Mapping[str, float]) -> Predictions: ...
+
+    def parameters(self) -> dict[str, Parameter]: ...
+
+    def values(self) -> dict[str, float]: ...
 
 
 def uses_lapse(predictions: Predictions) -> bool:
@@ -45,14 +75,89 @@ def uses_lapse(predictions: Predictions) -> bool:
     return float(getattr(getattr(predictions, "rule", None), "lapse", 0.0) or 0.0) > 0.0
 
 
+def extra_axis(param: Parameter, points: int) -> np.ndarray:
+    """Start-grid values of a parameter other than beta: the lapse on [0, 0.5] as
+    :data:`LAPSE_GRID`; others evenly over their bounds (log-spaced for a positive scale such as
+    the effort unit, whose bounds span more than a factor of 10)."""
+    if param is LAPSE or param.name == "lapse":
+        return np.linspace(0.0, 0.5, points)
+    if param.lower > 0 and param.upper / param.lower > 10:
+        return np.geomspace(param.lower, param.upper, points)
+    return np.linspace(param.lower, param.upper, points)
+
+
 @dataclass(frozen=True, eq=False)
 class FitSpec:
-    """One variant against one experiment's data under one likelihood: what any fit needs."""
+    """One variant against one experiment's data under one likelihood: what any fit needs.
+
+    ``free`` names the fitted parameters (qualified, ``"cost.fall"``, or ``beta``/``lapse``);
+    None means beta, plus the lapse when ``fit_lapse``. Afterwards ``free`` holds qualified names
+    (beta first, then the lapse, then the rest in the variant's order) and ``fit_lapse`` says
+    whether the lapse is among them. The other parameters keep the values in ``predictions``.
+    """
 
     predictions: Predictions
     observations: Observations
     likelihood: Likelihood
     fit_lapse: bool = False
+    free: tuple[str, ...] | None = None
+    #: P(one) at lapse 0 by the other parameter values (general path): optimisers and profiles
+    #: re-evaluate the same costs and beta with many lapses, and the mix itself is cheap.
+    _p_cache: dict[tuple, np.ndarray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
+
+    def __post_init__(self) -> None:
+        if self.free is None:
+            free: tuple[str, ...] = ("choice.beta",) + (("choice.lapse",) if self.fit_lapse else ())
+        else:
+            free = tuple(qualify(n) for n in self.free)
+        known = self.declared
+        unknown = [n for n in free if n not in known]
+        if unknown or len(set(free)) != len(free):
+            what = f"unknown {', '.join(unknown)}" if unknown else f"repeated names in {free}"
+            raise CogmodelError(
+                f"variant {self.predictions.variant}: cannot fit {what}; "
+                f"its parameters: {', '.join(known)}"
+            )
+        if "choice.beta" in free and "cost.unit" in free:
+            raise CogmodelError(
+                f"variant {self.predictions.variant}: beta and cost.unit cannot both be free "
+                "(the cost unit only rescales beta); fix one of them"
+            )
+        first = ["choice.beta", "choice.lapse"]
+        order = first + [n for n in known if n not in first]
+        free = tuple(sorted(free, key=order.index))
+        object.__setattr__(self, "free", free)
+        object.__setattr__(self, "fit_lapse", "choice.lapse" in free)
+
+    @property
+    def declared(self) -> dict[str, Parameter]:
+        """The variant's declared parameters by qualified name (the rule's alone without one)."""
+        if hasattr(self.predictions, "parameters"):
+            return self.predictions.parameters()
+        return {"choice.beta": BETA, "choice.lapse": LAPSE}
+
+    @property
+    def beta_path(self) -> bool:
+        """Beta, or beta and lapse: the original grid + refine path (and its exact numbers)."""
+        return self.free in BETA_PATHS
+
+    @property
+    def fixed(self) -> dict[str, float]:
+        """The values of the declared parameters that are not free, by short name."""
+        values = self.predictions.values() if hasattr(self.predictions, "values") else {}
+        return {short(n): v for n, v in values.items() if n not in (self.free or ())}
+
+    def fixing(self, name: str, value: float) -> FitSpec:
+        """This spec with free parameter ``name`` fixed at ``value`` (for a profile)."""
+        full = qualify(name)
+        return FitSpec(
+            self.predictions.with_values({full: value}),
+            self.observations,
+            self.likelihood,
+            free=tuple(n for n in self.free or () if n != full),
+        )
 
     @cached_property
     def columns(self) -> np.ndarray:
@@ -64,16 +169,43 @@ class FitSpec:
 
     @property
     def param_names(self) -> tuple[str, ...]:
-        names = ("beta",) + (("lapse",) if self.fit_lapse else ())
+        """Names of the parameter vector: the free ones (short names), then the nuisance."""
+        names = tuple(short(n) for n in self.free or ())
         return names + ((self.likelihood.nuisance,) if self.likelihood.nuisance else ())
+
+    def _bound(self, name: str) -> tuple[float, float]:
+        return (0.0, LAPSE_MAX) if name == "choice.lapse" else self.declared[name].bounds
 
     @property
     def bounds(self) -> list[tuple[float, float]]:
-        b = [(0.0, BETA_MAX)] + ([(0.0, LAPSE_MAX)] if self.fit_lapse else [])
+        b = [self._bound(n) for n in self.free or ()]
         return b + ([self.likelihood.nuisance_bounds] if self.likelihood.nuisance else [])
+
+    def _predict_general(self, params: np.ndarray) -> np.ndarray:
+        """P(one) with every free parameter set (clipped into its bounds: numerical derivatives
+        step just outside them); a free lapse is mixed in after the cached lapse-0 prediction."""
+        free = self.free or ()
+        values = {
+            n: float(np.clip(v, *self._bound(n)))
+            for n, v in zip(free, params, strict=False)
+            if n != "choice.beta"
+        }
+        beta = float(params[0]) if free and free[0] == "choice.beta" else None
+        lapse = values.pop("choice.lapse", None)
+        key = (tuple(values.items()), beta)
+        p = self._p_cache.get(key)
+        if p is None:
+            at = values | ({} if lapse is None else {"choice.lapse": 0.0})
+            p = self.predictions.with_values(at).p_one(beta)[0, self.columns]
+            if len(self._p_cache) > 1000:
+                self._p_cache.clear()
+            self._p_cache[key] = p
+        return p if lapse is None else mix_lapse(p, lapse)
 
     def predict(self, params: np.ndarray) -> np.ndarray:
         """P(one hand) for each observed problem at ``params``."""
+        if not self.beta_path:
+            return self._predict_general(params)
         if not self.fit_lapse:
             return self.predictions.p_one(float(params[0]))[0, self.columns]
         # numerical derivatives step just outside the bounds; the rule rejects a negative lapse
@@ -91,8 +223,31 @@ class FitSpec:
 
     # -- the parameter grid, shared by the start of every fit and by the bootstrap ------------
     @cached_property
+    def extra_grid(self) -> dict[str, np.ndarray]:
+        """Start-grid axes of the free parameters other than beta (general path only)."""
+        extra = [n for n in self.free or () if n != "choice.beta"]
+        points = EXTRA_GRID_POINTS.get(len(extra), EXTRA_GRID_POINTS_MANY)
+        return {n: extra_axis(self.declared[n], points) for n in extra}
+
+    @property
+    def grid_betas_axis(self) -> np.ndarray | None:
+        """The grid's beta values; None when beta is fixed (the rule's own beta)."""
+        return BETA_GRID if "choice.beta" in (self.free or ()) else None
+
+    @cached_property
     def grid_predictions(self) -> np.ndarray:
-        """P(one) on the grid, shape (n_lapses, n_betas, n_problems)."""
+        """P(one) on the grid, shape (n_lapses or n_combinations, n_betas, n_problems)."""
+        if not self.beta_path:
+            names = list(self.extra_grid)
+            combos = itertools.product(*self.extra_grid.values())
+            return np.stack(
+                [
+                    self.predictions.with_values(dict(zip(names, c, strict=True))).p_one(
+                        self.grid_betas_axis
+                    )[:, self.columns]
+                    for c in combos
+                ]
+            )
         if not self.fit_lapse:
             return self.predictions.p_one(BETA_GRID)[None, :, self.columns]
         return np.stack(
@@ -102,6 +257,8 @@ class FitSpec:
     @cached_property
     def grid_params(self) -> np.ndarray:
         """Every grid point as a parameter vector, shape (G, n_params); nuisance varies fastest."""
+        if not self.beta_path:
+            return self._general_grid_params()
         lapses = LAPSE_GRID if self.fit_lapse else np.zeros(1)
         axes = [lapses, BETA_GRID, self.likelihood.nuisance_grid()]
         mesh = np.meshgrid(*axes, indexing="ij")
@@ -109,6 +266,51 @@ class FitSpec:
         cols = [beta] + ([lapse] if self.fit_lapse else [])
         cols += [nuis] if self.likelihood.nuisance else []
         return np.column_stack(cols)
+
+    def _general_grid_params(self) -> np.ndarray:
+        combos = np.array(list(itertools.product(*self.extra_grid.values())), dtype=float)
+        combos = combos.reshape(len(combos), len(self.extra_grid))
+        betas = self.grid_betas_axis
+        n_beta = 1 if betas is None else betas.size
+        nuis = self.likelihood.nuisance_grid()
+        c, b, h = np.meshgrid(np.arange(len(combos)), np.arange(n_beta), nuis, indexing="ij")
+        cols = [] if betas is None else [betas[b.ravel()]]
+        cols += list(combos[c.ravel()].T)
+        cols += [h.ravel()] if self.likelihood.nuisance else []
+        return np.column_stack(cols) if cols else np.empty((c.size, 0))
+
+    @property
+    def grid_beta(self) -> np.ndarray:
+        """The beta of every grid point (the fixed beta everywhere when beta is not free)."""
+        if "choice.beta" in (self.free or ()):
+            return self.grid_params[:, 0]
+        return np.full(self.grid_params.shape[0], self.predictions.values()["choice.beta"])
+
+    def beta_of(self, params: np.ndarray) -> float:
+        """Beta at a parameter vector (the fixed one when beta is not free)."""
+        if "choice.beta" in (self.free or ()):
+            return float(params[0])
+        return float(self.predictions.values()["choice.beta"])
+
+    def describe_grid(self) -> str:
+        """The start grid in words, for a fit's record."""
+        parts = []
+        if "choice.beta" in (self.free or ()):
+            parts.append(f"beta: 0 and 120 log-spaced in [0.01, {BETA_MAX:g}]")
+        if self.beta_path and self.fit_lapse:
+            parts.append(f"lapse: {LAPSE_GRID.size} in [0, {LAPSE_GRID[-1]:g}]")
+        for n, axis in ({} if self.beta_path else self.extra_grid).items():
+            parts.append(f"{short(n)}: {axis.size} in [{axis[0]:g}, {axis[-1]:g}]")
+        if self.likelihood.nuisance:
+            g = self.likelihood.nuisance_grid()
+            parts.append(f"{self.likelihood.nuisance}: {g.size} in [{g[0]:.3g}, {g[-1]:.3g}]")
+        then = "refined around the best point (refine)" if self.beta_path else "best point"
+        return "; ".join(parts) + f"; start: {then}"
+
+    @property
+    def optimizer(self) -> str:
+        start = "grid + refine" if self.beta_path else "grid"
+        return f"{OPTIMIZER}, start from {start}"
 
     @cached_property
     def grid_coefs(self) -> np.ndarray:
@@ -146,7 +348,14 @@ class ChoiceModel(GenericLikelihoodModel):
 
 @dataclass(frozen=True, eq=False)
 class Fit:
-    """The maximum-likelihood fit of one variant to one experiment."""
+    """The maximum-likelihood fit of one variant to one experiment, and how it was made.
+
+    ``params``, ``se`` and ``bounds`` are keyed by short name (``beta``, ``lapse``,
+    ``cost.fall``, the nuisance); ``intervals`` holds the profile-likelihood interval of each
+    free model parameter (:mod:`cogmodel.fitting.profile`); ``fixed`` the values of the other
+    declared parameters; ``model`` the variant's :meth:`~cogmodel.model.variants.Variant.describe`
+    (empty if the predictions do not carry their variant).
+    """
 
     variant: str
     experiment: str
@@ -163,10 +372,28 @@ class Fit:
     predicted: np.ndarray
     converged: bool
     results: Any = field(repr=False, default=None)
+    free: tuple[str, ...] = ("choice.beta",)
+    fixed: dict[str, float] = field(default_factory=dict)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    grid: str = ""
+    optimizer: str = ""
+    model: str = ""
 
     @property
     def beta(self) -> float:
-        return self.params["beta"]
+        """The fitted beta, or the fixed one when beta was not free."""
+        return self.params.get("beta", self.fixed.get("beta", float("nan")))
+
+    @property
+    def beta_ci(self) -> tuple[float, float]:
+        """The profile-likelihood interval of beta (NaN when beta was not free)."""
+        return self.intervals.get("beta", (float("nan"), float("nan")))
+
+    def summary(self) -> str:
+        """A statsmodels-style table: header, then each parameter's value, SE and profile CI."""
+        return fit_summary(self)
 
     @property
     def lapse(self) -> float:
@@ -197,13 +424,29 @@ def make_spec(
     observations: Observations,
     method: str = "ml",
     fit_lapse: bool | None = None,
+    free: Sequence[str] | None = None,
 ) -> FitSpec:
-    """The spec for a variant and an experiment; the likelihood follows the data kind."""
+    """The spec for a variant and an experiment; the likelihood follows the data kind.
+
+    ``free`` names the parameters to fit (default: beta); ``fit_lapse`` True adds the lapse,
+    None adds it only when ``free`` is not given and the variant's rule has a lapse.
+    """
+    if free is None:
+        lapse = uses_lapse(predictions) if fit_lapse is None else fit_lapse
+        return FitSpec(
+            predictions=predictions,
+            observations=observations,
+            likelihood=likelihood_for(observations.kind, method),
+            fit_lapse=lapse,
+        )
+    names = tuple(qualify(n) for n in free)
+    if fit_lapse and "choice.lapse" not in names:
+        names += ("choice.lapse",)
     return FitSpec(
         predictions=predictions,
         observations=observations,
         likelihood=likelihood_for(observations.kind, method),
-        fit_lapse=uses_lapse(predictions) if fit_lapse is None else fit_lapse,
+        free=names,
     )
 
 
@@ -211,20 +454,28 @@ def _at_bound(value: float, bounds: tuple[float, float]) -> bool:
     return bool(np.isclose(value, bounds[0], atol=1e-6) or np.isclose(value, bounds[1], atol=1e-6))
 
 
-def fit(spec: FitSpec) -> Fit:
-    """Maximum-likelihood fit: grid, :func:`refine`, then statsmodels (scipy L-BFGS-B, bounded)."""
+def fit(spec: FitSpec, intervals: bool = True) -> Fit:
+    """Maximum-likelihood fit: grid (and :func:`refine` on the beta path), then statsmodels
+    (scipy L-BFGS-B, bounded); ``intervals`` adds each free parameter's profile interval."""
     grid = spec.grid_loglik_obs().sum(axis=1)
-    start = refine(spec, np.ones(spec.observations.n_problems), spec.grid_params[np.argmax(grid)])
-    model = ChoiceModel(spec)
-    with warnings.catch_warnings():
-        # statsmodels warns about df bookkeeping without exog and about singular Hessians at a
-        # bound; both are handled below (SEs at a bound are reported as NaN).
-        warnings.simplefilter("ignore")
-        res = model.fit(start_params=start, method="lbfgs", bounds=spec.bounds, disp=0)
-        bse = np.asarray(res.bse, dtype=float)
-    params = np.asarray(res.params, dtype=float)
-    if res.llf < spec.loglikeobs(start).sum():  # never end worse than the refined grid point
-        params = start
+    if spec.beta_path:
+        ones = np.ones(spec.observations.n_problems)
+        start = refine(spec, ones, spec.grid_params[np.argmax(grid)])
+    else:
+        start = spec.grid_params[np.argmax(grid)]
+    if start.size == 0:  # nothing to fit: the likelihood at the fixed values
+        res, bse, params = None, np.empty(0), start
+    else:
+        model = ChoiceModel(spec)
+        with warnings.catch_warnings():
+            # statsmodels warns about df bookkeeping without exog and about singular Hessians at
+            # a bound; both are handled below (SEs at a bound are reported as NaN).
+            warnings.simplefilter("ignore")
+            res = model.fit(start_params=start, method="lbfgs", bounds=spec.bounds, disp=0)
+            bse = np.asarray(res.bse, dtype=float)
+        params = np.asarray(res.params, dtype=float)
+        if res.llf < spec.loglikeobs(start).sum():  # never end worse than the refined grid point
+            params = start
     names = spec.param_names
     se = {
         n: float("nan") if _at_bound(v, b) else float(s)
@@ -234,7 +485,8 @@ def fit(spec: FitSpec) -> Fit:
     obs = spec.observations
     loglik = float(spec.loglikeobs(params).sum())
     k, nobs = len(names), obs.n_problems
-    return Fit(
+    declared = spec.declared
+    result = Fit(
         variant=spec.predictions.variant,
         experiment=obs.experiment,
         likelihood=spec.likelihood.name,
@@ -248,9 +500,25 @@ def fit(spec: FitSpec) -> Fit:
         problems=obs.problems,
         observed=obs.value,
         predicted=p,
-        converged=bool(res.mle_retvals.get("converged", False)),
+        converged=True if res is None else bool(res.mle_retvals.get("converged", False)),
         results=res,
+        free=spec.free or (),
+        fixed=spec.fixed,
+        bounds=dict(zip(names, spec.bounds, strict=True)),
+        units={short(n): declared[n].unit for n in spec.free or ()},
+        grid=spec.describe_grid(),
+        optimizer=spec.optimizer if res is not None else "none (no free parameter)",
+        model=_describe_model(spec.predictions),
     )
+    if not intervals:
+        return result
+    cis = {short(n): profile_interval(spec, result, short(n)) for n in spec.free or ()}
+    return replace(result, intervals=cis)
+
+
+def _describe_model(predictions: Predictions) -> str:
+    model = getattr(predictions, "model", None)
+    return model.describe() if model is not None else ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -302,7 +570,11 @@ def refine(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:
 
 
 def cross_validate(spec: FitSpec) -> CrossValidation:
-    """Fit on all problems but one (grid, then :func:`refine`), predict the held-out one."""
+    """Fit on all problems but one, predict the held-out one.
+
+    Each fold starts from its best grid point, then :func:`refine` (beta path) or bounded
+    L-BFGS-B (:func:`~cogmodel.fitting.profile.optimise`, any other free set).
+    """
     per_problem = spec.grid_loglik_obs()
     total = per_problem.sum(axis=1)
     n = spec.observations.n_problems
@@ -310,9 +582,9 @@ def cross_validate(spec: FitSpec) -> CrossValidation:
     for i in range(n):
         keep = (np.arange(n) != i).astype(float)
         start = spec.grid_params[int(np.argmax(total - per_problem[:, i]))]
-        params = refine(spec, keep, start)
+        params = refine(spec, keep, start) if spec.beta_path else optimise(spec, keep, start)
         predicted[i] = spec.predict(params)[i]
-        betas[i] = params[0]
+        betas[i] = params[0] if spec.beta_path else spec.beta_of(params)
     y = spec.observations.value
     return CrossValidation(
         variant=spec.predictions.variant,

@@ -1,0 +1,134 @@
+"""Profile likelihoods and profile-likelihood intervals of a fit's free parameters.
+
+The profile of a parameter theta is pl(x) = max over the other free parameters (and the
+likelihood's nuisance parameter) of the log-likelihood with theta fixed at x. The 95% interval is
+{x : 2 (ll_max - pl(x)) <= c} with c = 3.84, the 95% point of chi2(1) (likelihood-ratio test
+inversion). Where the estimate lies on a bound of theta (beta = 0, lapse = 0, a surcharge of 0)
+the chi2(1) reference does not hold: under the bound the likelihood-ratio statistic is a 50:50
+mixture of chi2(0) and chi2(1) (Self & Liang, 1987, JASA 82:605), whose 95% point is 2.71. The
+interval is then one-sided: it starts at the bound and ends where 2 (ll_max - pl(x)) = 2.71. An
+interval that reaches the other bound without crossing ends there (the data do not rule it out).
+
+Endpoints are found by Brent's method on pl(x) between the estimate and the bound (to 1e-5);
+pl(x) is maximised with L-BFGS-B from the fit's estimates of the other parameters. A profile
+with several local optima or crossings can therefore give an interval that is too short; plot
+:func:`profile` to check.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy.optimize import brentq, minimize
+from scipy.stats import chi2
+
+if TYPE_CHECKING:
+    from cogmodel.fitting.fit import Fit, FitSpec
+
+#: Interval level and the critical values of 2 ln LR: chi2(1) inside, chi-bar-square at a bound.
+LEVEL = 0.95
+CRITICAL = float(chi2.ppf(LEVEL, 1))
+CRITICAL_AT_BOUND = float(chi2.ppf(2.0 * LEVEL - 1.0, 1))
+#: Points of a profile curve (:func:`profile`) unless told otherwise.
+PROFILE_POINTS = 41
+
+
+def optimise(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:
+    """Maximise the weighted log-likelihood from ``start`` with scipy's bounded L-BFGS-B.
+
+    A plain optimiser without statsmodels' results (no Hessian): for profiles and
+    cross-validation, where only the maximum is wanted. Never ends worse than ``start``.
+    """
+    start = np.asarray(start, dtype=float)
+    if start.size == 0:
+        return start
+
+    def nll(x: np.ndarray) -> float:
+        return -float(spec.loglikeobs(x) @ weights)
+
+    res = minimize(nll, start, method="L-BFGS-B", bounds=spec.bounds)
+    return res.x if res.fun <= nll(start) else start
+
+
+def maximum(spec: FitSpec, weights: np.ndarray | None = None) -> tuple[np.ndarray, float]:
+    """The maximum of the (weighted) log-likelihood: best grid point, then :func:`optimise`."""
+    w = np.ones(spec.observations.n_problems) if weights is None else weights
+    start = spec.grid_params[int(np.argmax(spec.grid_loglik_obs() @ w))]
+    params = optimise(spec, w, start)
+    return params, float(spec.loglikeobs(params) @ w)
+
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """The profile log-likelihood of one parameter on a grid of its values, and its interval."""
+
+    name: str
+    values: np.ndarray
+    loglik: np.ndarray
+    estimate: float
+    max_loglik: float
+    interval: tuple[float, float]
+    at_bound: bool
+
+
+def _near(value: float, bound: float) -> bool:
+    """The same tolerance as a fit's "at a bound" (its SE is then undefined)."""
+    return bool(np.isclose(value, bound, atol=1e-6))
+
+
+def profile_loglik(spec: FitSpec, name: str, value: float, fit: Fit | None = None) -> float:
+    """pl(value): the log-likelihood maximised over every free parameter but ``name``.
+
+    With ``fit``, the optimiser starts from the fit's estimates of the others (the usual warm
+    start of a profile); without, from the best point of the sub-model's grid.
+    """
+    sub = spec.fixing(name, value)
+    if fit is None:
+        return maximum(sub)[1]
+    start = np.array([fit.params[n] for n in sub.param_names], dtype=float)
+    ones = np.ones(spec.observations.n_problems)
+    return float(sub.loglikeobs(optimise(sub, ones, start)).sum())
+
+
+def profile_interval(spec: FitSpec, fit: Fit, name: str) -> tuple[float, float]:
+    """The profile-likelihood interval of free parameter ``name`` (see the module docstring)."""
+    lo, hi = spec.bounds[spec.param_names.index(name)]
+    est = float(fit.params[name])
+    ll_max = fit.loglik
+    at_lower, at_upper = _near(est, lo), _near(est, hi)
+    crit = CRITICAL_AT_BOUND if at_lower or at_upper else CRITICAL
+
+    def excess(x: float) -> float:
+        return 2.0 * (ll_max - profile_loglik(spec, name, x, fit)) - crit
+
+    def end(bound: float) -> float:
+        if excess(bound) <= 0.0:  # the data do not exclude the bound
+            return bound
+        return float(brentq(excess, est, bound, xtol=1e-5, rtol=1e-5))
+
+    return (lo if at_lower else end(lo), hi if at_upper else end(hi))
+
+
+def profile(
+    spec: FitSpec, fit: Fit, name: str, points: np.ndarray | int = PROFILE_POINTS
+) -> Profile:
+    """The profile of free parameter ``name`` at ``points`` (values, or how many in its bounds)."""
+    if name not in spec.param_names or name == spec.likelihood.nuisance:
+        raise ValueError(
+            f"{name!r} is not a free model parameter of this fit; free: {', '.join(spec.free)}"
+        )
+    lo, hi = spec.bounds[spec.param_names.index(name)]
+    values = np.linspace(lo, hi, points) if isinstance(points, int) else np.asarray(points, float)
+    loglik = np.array([profile_loglik(spec, name, float(x), fit) for x in values])
+    est = float(fit.params[name])
+    return Profile(
+        name=name,
+        values=values,
+        loglik=loglik,
+        estimate=est,
+        max_loglik=fit.loglik,
+        interval=profile_interval(spec, fit, name),
+        at_bound=_near(est, lo) or _near(est, hi),
+    )
