@@ -1,15 +1,21 @@
-"""Refit one variant to the human data: statsmodels summary, cross-validation, fitted predictions.
+"""Refit one variant to the human data: fit summary, cross-validation, fitted predictions.
 
     python analyses/refit_variant.py --variant full-efficient [--method lsq] [--fit-lapse]
+        [--free NAME [NAME ...]] [--set NAME=VALUE ...]
         [--problems FILE] [--data FILE] [--experiment NAME] [--jobs N]
 
-Predictions come from the model (cached on disk, so a second run is quick).
+``--free beta cost.fall`` fits those parameters (default: beta); ``--set cost.multi_block=1``
+fixes another at a value. Names are the variant's declared parameters (``beta``, ``lapse``,
+``cost.fall``, ``cost.multi_block``, ``cost.unit``); an unknown one is an error listing them.
+Predictions come from the model (cached on disk, so a second run is quick); cost parameters
+re-score the cached outcomes without new rollouts.
 """
 
 from __future__ import annotations
 
 import argparse
 
+from cogmodel.errors import CogmodelError
 from cogmodel.fitting import METHODS, cross_validate, experiments, fit, make_spec
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
 from cogmodel.model.predict import predict
@@ -25,9 +31,17 @@ def main() -> None:
     parser.add_argument("--experiment", help="only this experiment (default: every one)")
     parser.add_argument("--method", choices=METHODS, default="ml")
     parser.add_argument("--fit-lapse", action="store_true")
+    parser.add_argument("--free", nargs="+", metavar="NAME", help="parameters to fit")
+    parser.add_argument(
+        "--set", action="append", default=[], metavar="NAME=VALUE", help="fix a parameter"
+    )
     parser.add_argument("--jobs", type=int, default=1)
     parser.add_argument("--cache-dir", help="prediction cache (default: .cache/cogmodel)")
     args = parser.parse_args()
+    try:
+        fixed = {k: float(v) for k, v in (item.split("=", 1) for item in args.set)}
+    except ValueError:
+        parser.error(f"--set wants NAME=VALUE, got {args.set}")
 
     problem_set = load_problems(args.problems)
     data = load_human_data(args.data, problem_set)
@@ -36,14 +50,22 @@ def main() -> None:
     preds = predict(problems, [preset(args.variant)], n_jobs=args.jobs, cache_dir=args.cache_dir)[
         args.variant
     ]
+    try:
+        preds = preds.with_values(fixed)
+    except CogmodelError as exc:
+        parser.error(str(exc))
     for name, obs in experiments(data).items():
         if args.experiment and name != args.experiment:
             continue
-        spec = make_spec(preds, obs, method=args.method, fit_lapse=args.fit_lapse or None)
+        try:
+            spec = make_spec(
+                preds, obs, method=args.method, fit_lapse=args.fit_lapse or None, free=args.free
+            )
+        except CogmodelError as exc:
+            parser.error(str(exc))
         result = fit(spec)
         cv = cross_validate(spec)
-        print(f"== {args.variant} on {name} ({result.likelihood} likelihood)")
-        print(result.results.summary(title=f"{args.variant} / {name}"))
+        print(result.summary())
         print(
             f"r = {result.r:.3f}, RMSE = {result.rmse:.3f}, AIC = {result.aic:.2f}, "
             f"BIC = {result.bic:.2f}; leave-one-problem-out r = {cv.r:.3f}, RMSE = {cv.rmse:.3f}"

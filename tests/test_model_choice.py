@@ -7,13 +7,18 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from cogmodel.model.choice import (
+from cogmodel.errors import CogmodelError
+from cogmodel.variants import (
     P_UNSOLVED,
     ChoiceRule,
     MeanRule,
     SolutionCosts,
     SumRule,
     VariantPredictions,
+    degenerate,
+    mix_lapse,
+    normalise_betas,
+    parameters_of,
 )
 
 BETAS = np.array([0.0, 0.5, 1.0, 3.0])
@@ -110,3 +115,37 @@ def test_invalid_inputs_are_rejected() -> None:
         SolutionCosts(1, (True,), (float("nan"),))
     with pytest.raises(ValueError):
         VariantPredictions("v", (1, 2), (sol(1, (True, 1)),), SumRule())
+
+
+def test_rules_declare_beta_and_lapse_and_default_to_the_papers_beta() -> None:
+    s = sol(1, (True, 4), (False, 3))
+    for rule in (SumRule(), MeanRule()):
+        assert [p.name for p in parameters_of(rule)] == ["beta", "lapse"]
+        assert rule.beta == 1.0 and np.array_equal(rule.p_one(s), rule.p_one(s, 1.0))
+    assert SumRule(beta=2.0).p_one(s)[0] == pytest.approx(SumRule().p_one(s, 2.0)[0])
+    with pytest.raises(ValueError):
+        SumRule(beta=-1.0)
+
+
+def test_public_building_blocks() -> None:
+    assert degenerate(sol(1, (True, 4), (False, 3)), 2) is None
+    assert np.array_equal(degenerate(sol(1, (False, 3)), 2), [0.0, 0.0])
+    assert np.array_equal(degenerate(SolutionCosts(1, (), ()), 1), [P_UNSOLVED])
+    p = np.array([0.0, 1.0])
+    assert mix_lapse(p, 0.0) is p and np.allclose(mix_lapse(p, 0.2), [0.1, 0.9])
+    assert normalise_betas(2.0).shape == (1,)
+
+
+def test_variant_predictions_with_values() -> None:
+    sols = (sol(1, (True, 3), (False, 2)), sol(2, (True, 1), (False, 4)))
+    vp = VariantPredictions("v", (1, 2), sols, SumRule())
+    hot = vp.with_values({"beta": 2.0, "choice.lapse": 0.1})
+    assert hot.rule == SumRule(lapse=0.1, beta=2.0)
+    assert np.allclose(hot.p_one(), vp.with_lapse(0.1).p_one(2.0))
+    assert vp.values() == {"choice.beta": 1.0, "choice.lapse": 0.0}
+    with pytest.raises(CogmodelError, match=r"choice\.beta, choice\.lapse"):
+        vp.with_values({"temperature": 1.0})
+    with pytest.raises(CogmodelError, match="outside its bounds"):
+        vp.with_values({"lapse": 2.0})
+    with pytest.raises(CogmodelError, match="unknown"):  # no model: no cost parameters
+        vp.with_values({"cost.fall": 1.0})

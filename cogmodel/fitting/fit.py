@@ -508,7 +508,7 @@ def fit(spec: FitSpec, intervals: bool = True) -> Fit:
         units={short(n): declared[n].unit for n in spec.free or ()},
         grid=spec.describe_grid(),
         optimizer=spec.optimizer if res is not None else "none (no free parameter)",
-        model=_describe_model(spec.predictions),
+        model=_describe_model(spec, params),
     )
     if not intervals:
         return result
@@ -516,9 +516,15 @@ def fit(spec: FitSpec, intervals: bool = True) -> Fit:
     return replace(result, intervals=cis)
 
 
-def _describe_model(predictions: Predictions) -> str:
-    model = getattr(predictions, "model", None)
-    return model.describe() if model is not None else ""
+def _describe_model(spec: FitSpec, params: np.ndarray) -> str:
+    """The fitted variant's description: its parts with the free parameters at their estimates."""
+    model = getattr(spec.predictions, "model", None)
+    if model is None:
+        return ""
+    fitted = {
+        n: float(np.clip(v, *spec._bound(n))) for n, v in zip(spec.free or (), params, strict=False)
+    }
+    return model.with_values(fitted).describe()
 
 
 @dataclass(frozen=True, eq=False)
