@@ -1,4 +1,4 @@
-"""The model variants and their parts, for use in new experiments.
+"""The model variants and their parts, for use in new experiments: the one public import path.
 
     from cogmodel.variants import FULL_EFFICIENT, PYMUNK, Physics, predict
     ablation = FULL_EFFICIENT.swap("full-efficient-pymunk", physics=Physics(PYMUNK))
@@ -9,13 +9,35 @@ A variant is a composition of a :class:`PlanSet` (the planner's options), a :cla
 (engine and stability settings), a cost (:class:`Makespan`, :class:`FullCost`, :class:`Effort`),
 a choice rule (:class:`SumRule`, :class:`MeanRule`) and a :class:`Body` (robot and geometric
 solver); :data:`PRESETS` holds the named ones. Every part holds all of its settings, so a
-variant is the whole model: ``variant.describe()`` prints it. This module is the one public
-import path for building, running and loading variants.
+variant is the whole model: ``variant.describe()`` prints it.
+
+Each part declares its fittable :class:`Parameter` s; a variant names them ``"choice.beta"``,
+``"cost.fall"``:
+
+    FULL_EFFICIENT.parameters()  # {"cost.multi_block": Parameter(...), ..., "choice.lapse": ...}
+    stricter = FULL_EFFICIENT.with_values({"cost.fall": 2.0, "beta": 3.0})
+    preds["full-efficient"].with_values({"cost.fall": 2.0})  # re-scored, no new rollouts
+
+The choice rules' building blocks (:func:`degenerate` edge cases, :func:`mix_lapse`,
+:func:`normalise_betas`) are here for a new rule to share; :func:`load_variant_file` reads a
+file that defines ``VARIANTS`` (what ``cogmodel reproduce --variant-file`` runs).
 """
 
 from cogmodel.geometry import GeometrySettings, RobotSpec
-from cogmodel.model.choice import MeanRule, SolutionCosts, SumRule, VariantPredictions
+from cogmodel.model.choice import (
+    P_UNSOLVED,
+    ChoiceRule,
+    MeanRule,
+    SolutionCosts,
+    SumRule,
+    VariantPredictions,
+    check_lapse,
+    degenerate,
+    mix_lapse,
+    normalise_betas,
+)
 from cogmodel.model.costs import EFFORT_UNIT, Effort, FullCost, Makespan
+from cogmodel.model.parameters import BETA_MAX, Parameter, parameters_of, set_values, values_of
 from cogmodel.model.parts import NO_PHYSICS, Body, Execution, Physics, PlanSet
 from cogmodel.model.predict import ModelRun, predict, run_model
 from cogmodel.model.variant_file import load_variant_file
@@ -37,6 +59,7 @@ from cogmodel.model.variants import (
 from cogmodel.physics import DART, PYMUNK, StabilitySettings
 
 __all__ = [
+    "BETA_MAX",
     "DART",
     "EFFORT",
     "EFFORT_EFFICIENT",
@@ -50,9 +73,11 @@ __all__ = [
     "PAPER_VARIANTS",
     "PRESETS",
     "PYMUNK",
+    "P_UNSOLVED",
     "SYMBOLIC",
     "SYMBOLIC_EFFICIENT",
     "Body",
+    "ChoiceRule",
     "Effort",
     "Execution",
     "FullCost",
@@ -60,6 +85,7 @@ __all__ = [
     "Makespan",
     "MeanRule",
     "ModelRun",
+    "Parameter",
     "Physics",
     "PlanSet",
     "RobotSpec",
@@ -68,8 +94,15 @@ __all__ = [
     "SumRule",
     "Variant",
     "VariantPredictions",
+    "check_lapse",
+    "degenerate",
     "load_variant_file",
+    "mix_lapse",
+    "normalise_betas",
+    "parameters_of",
     "predict",
     "preset",
     "run_model",
+    "set_values",
+    "values_of",
 ]
