@@ -186,7 +186,7 @@ def run_model(
             v.choice,
             model=v,
             alive=tuple(
-                tuple(o for o in outcomes[i][v.plan_set, mode_of(v)] if o.survived) for i in ids
+                tuple(o for o in outcomes[i][v.plan_set, v.execution] if o.survived) for i in ids
             ),
         )
         for v in variants
