@@ -25,6 +25,8 @@ file that defines ``VARIANTS`` (what ``cogmodel reproduce --variant-file`` runs)
 
 from cogmodel.geometry import GeometrySettings, RobotSpec
 from cogmodel.model.choice import (
+    BETA,
+    LAPSE,
     P_UNSOLVED,
     ChoiceRule,
     MeanRule,
@@ -59,6 +61,7 @@ from cogmodel.model.variants import (
 from cogmodel.physics import DART, PYMUNK, StabilitySettings
 
 __all__ = [
+    "BETA",
     "BETA_MAX",
     "DART",
     "EFFORT",
@@ -69,6 +72,7 @@ __all__ = [
     "FULL_EFFICIENT_MEAN",
     "FULL_EFFICIENT_PYMUNK",
     "FULL_PYMUNK",
+    "LAPSE",
     "NO_PHYSICS",
     "PAPER_VARIANTS",
     "PRESETS",

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -255,3 +257,16 @@ def test_a_bad_variant_file_is_one_line_naming_it(experiment, capsys, text, mess
     err = capsys.readouterr().err.strip()
     assert code == 2 and message in err and str(variants) in err and "\n" not in err
     assert not (tmp / "out").exists()  # checked before anything is computed
+
+
+def test_the_example_variant_file_reports_its_custom_rule(experiment):
+    """analyses/example_variants.py (a cheapest-plan rule with a fitted lapse, on the full
+    model's DART physics) through the whole report of a small experiment."""
+    problems, data, tmp = experiment
+    example = Path(__file__).resolve().parents[1] / "analyses" / "example_variants.py"
+    out = tmp / "example"
+    assert reproduce(problems, data, out, tmp / "cache", "--variant-file", str(example)) == 0
+    fits = pd.read_csv(out / "fits.csv")
+    custom = fits[fits["variant"] == "full-efficient-cheapest"]
+    assert len(custom) == 2 and custom["free"].str.contains("lapse").all()
+    assert "CheapestRule(lapse=0.05, beta=1.0)" in (out / "report.md").read_text()

@@ -167,6 +167,7 @@ def run(args: argparse.Namespace) -> int:
         },
         notes=run_notes(model, analysis),
         plan_figures=plan_drawings(model, analysis, problem_set),
+        variants=model.variants,
         extra_files={
             PREDICTIONS_CSV: "P(one hand) per problem and variant at beta = 1 and fitted betas",
             SOLUTIONS_CSV: "every solution with its costs, verdict and reason",

@@ -29,6 +29,9 @@ def load_variant_file(path: str | Path) -> tuple[Variant, ...]:
     if spec is None or spec.loader is None:
         raise CogmodelError(f"{path}: not a Python file")
     module = importlib.util.module_from_spec(spec)
+    # Registered while it runs (dataclasses look their module up), then removed again: the
+    # module cannot be imported by name in a worker, so its classes travel by value.
+    sys.modules[spec.name] = module
     try:
         spec.loader.exec_module(module)
     except Exception as exc:  # the user's code: report where it failed, in one line

@@ -18,7 +18,8 @@ from cogmodel.model.parts import Body, Execution, Physics, PlanSet
 from cogmodel.physics import DART, PYMUNK, Engine
 
 
-def _describe(part: object) -> str:
+def describe_part(part: object) -> str:
+    """A part as its class name and every field, ``FullCost(multi_block=0.5, fall=0.5)``."""
     params = ", ".join(f"{f.name}={getattr(part, f.name)!r}" for f in fields(part))  # type: ignore[arg-type]
     return f"{type(part).__name__}({params})"
 
@@ -49,7 +50,7 @@ class Variant:
         return replace(self, name=name, **parts)
 
     def describe(self) -> str:
-        return ", ".join(f"{f}={_describe(getattr(self, f))}" for f in PARTS)
+        return ", ".join(f"{f}={describe_part(getattr(self, f))}" for f in PARTS)
 
     def parameters(self) -> dict[str, Parameter]:
         """Every declared parameter of every part, by qualified name (``"cost.fall"``)."""

@@ -19,6 +19,7 @@ from matplotlib.figure import Figure
 from cogmodel.fileio import atomic_write, save_figure
 from cogmodel.fitting import EPS, Analysis
 from cogmodel.fitting.fit import BETA_GRID, BETA_MAX
+from cogmodel.model.variants import Variant, describe_part
 from cogmodel.report.figures import problem_bars, scatter_grid
 
 #: Float format of every CSV the report writes.
@@ -100,8 +101,12 @@ def tests_markdown(analysis: Analysis) -> str:
     return markdown_table(header, rows)
 
 
+#: fits.csv columns that state how a fit was made: the report says them once, in prose.
+_RECORD_COLUMNS = ("likelihood", "n_problems", "free", "fixed", "bounds", "optimizer")
+
+
 def _fits_table(table: pd.DataFrame) -> str:
-    cols = [c for c in table.columns if c not in ("likelihood", "n_problems")]
+    cols = [c for c in table.columns if c not in _RECORD_COLUMNS]
     digits = {"loglik": 2, "aic": 2, "bic": 2}
     rows = [
         [str(r[c]) if isinstance(r[c], str) else fmt(float(r[c]), digits.get(c, 3)) for c in cols]
@@ -144,6 +149,61 @@ def _human_section(analysis: Analysis) -> str:
             f"problems: r = {fmt(h.r)}, 95% CI [{fmt(h.ci_low)}, {fmt(h.ci_high)}]."
         )
     return "\n".join(lines)
+
+
+def _fit_records(analysis: Analysis) -> str:
+    """How the fits were made: free and fixed parameters with their bounds, the start grid and
+    the optimizer, each stated once for the fits that share it."""
+    groups: dict[tuple[str, ...], list[str]] = {}
+    for (v, e), f in analysis.fits.items():
+        free = ", ".join(
+            f"{n} in [{lo:g}, {hi:g}] ({f.units.get(n, '')})".replace(" ()", "")
+            for n, (lo, hi) in f.bounds.items()
+        )
+        fixed = ", ".join(f"{n} = {x:g}" for n, x in f.fixed.items()) or "none"
+        key = (free, fixed, f.grid, f.optimizer)
+        groups.setdefault(key, []).append(f"`{v}`/`{e}`")
+    lines = []
+    for (free, fixed, grid, optimizer), fits in groups.items():
+        which = "all fits" if len(groups) == 1 else ", ".join(fits)
+        lines.append(
+            f"- {which}: free {free}; fixed {fixed}; start grid {grid}; optimizer {optimizer}."
+        )
+    return "\n".join(lines)
+
+
+def _variants_section(variants: Sequence[Variant]) -> str:
+    """Each variant's parts with every parameter and setting, as it was run (before fitting):
+    a table of the parts that tell variants apart, and the stability settings and body stated
+    once when every variant shares them."""
+    shared = {
+        "stability": {v.physics.stability for v in variants},
+        "body": {v.body for v in variants},
+    }
+    header = ["variant", "plan set", "physics", "cost", "choice"]
+    header += [k for k, values in shared.items() if len(values) > 1]
+    rows = []
+    for v in variants:
+        row = [
+            f"`{v.name}`",
+            f"`{describe_part(v.plan_set)}`",
+            f"`{v.physics.name}`",
+            f"`{describe_part(v.cost)}`",
+            f"`{describe_part(v.choice)}`",
+        ]
+        if len(shared["stability"]) > 1:
+            row.append(f"`{describe_part(v.physics.stability)}`")
+        if len(shared["body"]) > 1:
+            row.append(f"`{describe_part(v.body)}`")
+        rows.append(row)
+    lines = [markdown_table(header, rows)]
+    if len(shared["stability"]) == 1:
+        lines.append(
+            f"Stability check of every variant with physics: `{variants[0].physics.stability}`."
+        )
+    if len(shared["body"]) == 1:
+        lines.append(f"Body of every variant that computes motion: `{variants[0].body}`.")
+    return "\n\n".join(lines)
 
 
 def _methods(analysis: Analysis) -> str:
@@ -196,13 +256,15 @@ def write_report(
     notes: Sequence[str] = (),
     plan_figures: Mapping[int, tuple[str, Figure]] | None = None,
     extra_files: Mapping[str, str] | None = None,
+    variants: Sequence[Variant] = (),
 ) -> list[Path]:
     """Write report.md, its CSV twins and figures into ``out_dir``; return the paths written.
 
     ``provenance`` lines (e.g. the command, the problem and data files) head the report;
     ``notes`` are listed as found by the run (e.g. unsolved problems); ``plan_figures`` maps a
     problem id to a caption and a drawing of a plan; ``extra_files`` maps files written by the
-    caller (such as predictions.csv) to a description for the file list.
+    caller (such as predictions.csv) to a description for the file list; ``variants`` (the
+    run's) are described part by part.
     """
     out = Path(out_dir)
     written = [
@@ -240,6 +302,20 @@ def write_report(
             for pid, (caption, _) in plans.items()
         ),
         "## All fits\n\n" + _fits_table(analysis.fits_table()),
+        "## How the fits were made\n\n"
+        + _fit_records(analysis)
+        + "\n\nIntervals of beta (`beta_ci_low`, `beta_ci_high`) are profile-likelihood "
+        "intervals (likelihood ratio, chi2(1) at 95%; at a bound one-sided, cut at the 50:50 "
+        "chi-bar-square value 2.71, Self & Liang 1987).",
+        *(
+            [
+                "## Variants\n\nEvery part of every variant with all its parameters and "
+                "settings, as run (the fitted values are in the tables above):\n\n"
+                + _variants_section(variants)
+            ]
+            if variants
+            else []
+        ),
         "## Per-problem predictions (fitted beta)\n\n" + _per_problem_tables(analysis),
     ]
     if notes:
