@@ -11,44 +11,23 @@ the best way with two"), with a lapse that the fit estimates, on the paper's ful
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import ClassVar
 
 import numpy as np
 from scipy.special import expit
 
-from cogmodel.variants import (
-    BETA,
-    FULL_EFFICIENT,
-    LAPSE,
-    Parameter,
-    SolutionCosts,
-    check_lapse,
-    degenerate,
-    mix_lapse,
-    normalise_betas,
-)
+from cogmodel.variants import FULL_EFFICIENT, ClassRule
 
 
 @dataclass(frozen=True)
-class CheapestRule:
-    """Softmax over the two classes, each scored by its cheapest solution."""
+class CheapestRule(ClassRule):
+    """Softmax over the two classes, each scored by its cheapest solution.
 
-    lapse: float = 0.0
-    beta: float = 1.0
-    parameters: ClassVar[tuple[Parameter, ...]] = (BETA, LAPSE)
+    :class:`ClassRule` supplies the parameters (beta, lapse), the edge cases (a class without
+    solutions) and the lapse mix; the rule says only how two classes' costs compare.
+    """
 
-    def __post_init__(self) -> None:
-        check_lapse(self.lapse)
-
-    def p_one(
-        self, solutions: SolutionCosts, betas: np.ndarray | float | None = None
-    ) -> np.ndarray:
-        b = normalise_betas(self.beta if betas is None else betas)
-        p = degenerate(solutions, b.size)
-        if p is None:
-            one, two = solutions.split()
-            p = expit(b * (two.min() - one.min()))
-        return mix_lapse(p, self.lapse)
+    def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
+        return expit(betas * (two.min() - one.min()))
 
 
 #: A non-zero lapse marks it as free: the fit estimates it in [0, 0.99], starting from a grid.

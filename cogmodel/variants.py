@@ -18,8 +18,9 @@ Each part declares its fittable :class:`Parameter` s; a variant names them ``"ch
     stricter = FULL_EFFICIENT.with_values({"cost.fall": 2.0, "beta": 3.0})
     preds["full-efficient"].with_values({"cost.fall": 2.0})  # re-scored, no new rollouts
 
-The choice rules' building blocks (:func:`degenerate` edge cases, :func:`mix_lapse`,
-:func:`normalise_betas`) are here for a new rule to share; :func:`load_variant_file` reads a
+A new choice rule subclasses :class:`ClassRule` and writes ``p_classes`` (how the two classes'
+costs give P(one hand)); its building blocks (:func:`degenerate` edge cases, :func:`mix_lapse`,
+:func:`normalise_betas`) are here too; :func:`load_variant_file` reads a
 file that defines ``VARIANTS`` (what ``cogmodel reproduce --variant-file`` runs).
 """
 
@@ -29,6 +30,7 @@ from cogmodel.model.choice import (
     LAPSE,
     P_UNSOLVED,
     ChoiceRule,
+    ClassRule,
     MeanRule,
     SolutionCosts,
     SumRule,
@@ -82,6 +84,7 @@ __all__ = [
     "SYMBOLIC_EFFICIENT",
     "Body",
     "ChoiceRule",
+    "ClassRule",
     "Effort",
     "Execution",
     "FullCost",

@@ -31,7 +31,7 @@ from cogmodel.model.parameters import (
     BETA_MAX,
     Parameter,
     parameters_of,
-    qualify,
+    qualified_values,
     set_values,
     values_of,
 )
@@ -142,10 +142,13 @@ def mix_lapse(p: np.ndarray, lapse: float) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SumRule:
-    """The paper's rule: sum of exp(-beta c) over one-hand solutions over the sum over all.
+class ClassRule:
+    """A choice rule that compares the two classes of solutions, one-hand and two-hand.
 
-    ``beta`` = 1 is the paper's formula (no temperature); a fit estimates it.
+    It owns what every such rule shares: the parameters ``beta`` (the temperature; 1 is the
+    paper's formula, which has none) and ``lapse``, the edge cases (:func:`degenerate`) and the
+    lapse mix (:func:`mix_lapse`). A rule is a subclass that says how the costs of the two
+    classes give P(one hand), one value per beta, in :meth:`p_classes`.
     """
 
     lapse: float = 0.0
@@ -162,39 +165,38 @@ class SumRule:
         b = normalise_betas(self.beta if betas is None else betas)
         p = degenerate(solutions, b.size)
         if p is None:
-            one, two = solutions.split()
-            log_one = logsumexp(-b[:, None] * one[None, :], axis=1)
-            log_two = logsumexp(-b[:, None] * two[None, :], axis=1)
-            # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
-            p = expit(log_one - log_two)
+            p = self.p_classes(*solutions.split(), b)
         return mix_lapse(p, self.lapse)
+
+    def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
+        """P(one hand) per beta from the one-hand and two-hand costs (both non-empty)."""
+        raise NotImplementedError
 
 
 @dataclass(frozen=True)
-class MeanRule:
+class SumRule(ClassRule):
+    """The paper's rule: sum of exp(-beta c) over one-hand solutions over the sum over all.
+
+    ``beta`` = 1 is the paper's formula (no temperature); a fit estimates it.
+    """
+
+    def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
+        log_one = logsumexp(-betas[:, None] * one[None, :], axis=1)
+        log_two = logsumexp(-betas[:, None] * two[None, :], axis=1)
+        # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
+        return expit(log_one - log_two)
+
+
+@dataclass(frozen=True)
+class MeanRule(ClassRule):
     """Softmax over the two classes, each scored by the mean cost of its solutions.
 
     Unlike the sum rule, it does not favour the class that merely has more solutions. ``beta``
     defaults to 1, as in the sum rule.
     """
 
-    lapse: float = 0.0
-    beta: float = 1.0
-    parameters: ClassVar[tuple[Parameter, ...]] = (BETA, LAPSE)
-
-    def __post_init__(self) -> None:
-        check_lapse(self.lapse)
-        _check_beta(self.beta)
-
-    def p_one(
-        self, solutions: SolutionCosts, betas: np.ndarray | float | None = None
-    ) -> np.ndarray:
-        b = normalise_betas(self.beta if betas is None else betas)
-        p = degenerate(solutions, b.size)
-        if p is None:
-            one, two = solutions.split()
-            p = expit(b * (two.mean() - one.mean()))
-        return mix_lapse(p, self.lapse)
+    def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
+        return expit(betas * (two.mean() - one.mean()))
 
 
 @dataclass(frozen=True)
@@ -258,16 +260,9 @@ class VariantPredictions:
         outcome with the changed cost part, which needs ``model`` and ``alive``. Parameters of
         other parts change the outcomes themselves: run the model again for those.
         """
-        named = {qualify(n): float(v) for n, v in values.items()}
+        named = qualified_values(self.variant, values, self.parameters())
         if not named:
             return self
-        known = self.parameters()
-        unknown = [n for n in named if n not in known]
-        if unknown:
-            raise CogmodelError(
-                f"variant {self.variant}: unknown parameter(s) {', '.join(unknown)}; "
-                f"known: {', '.join(known) or 'none'}"
-            )
         choice = {n.removeprefix("choice."): v for n, v in named.items() if n.startswith("choice.")}
         rule = set_values(self.rule, choice, "choice.")
         rest = {n: v for n, v in named.items() if not n.startswith("choice.")}

@@ -97,3 +97,18 @@ def set_values(part: P, values: Mapping[str, float], prefix: str = "") -> P:
         )
     checked = {n: declared[n].check(v, prefix + n) for n, v in values.items()}
     return replace(part, **checked)  # type: ignore[type-var]
+
+
+def qualified_values(
+    owner: str, values: Mapping[str, float], known: Mapping[str, Parameter]
+) -> dict[str, float]:
+    """``values`` by qualified name (``beta`` -> ``choice.beta``), every name one of ``known``;
+    an unknown name is a :class:`CogmodelError` listing the known ones."""
+    named = {qualify(n): float(v) for n, v in values.items()}
+    unknown = [n for n in named if n not in known]
+    if unknown:
+        raise CogmodelError(
+            f"variant {owner}: unknown parameter(s) {', '.join(unknown)}; "
+            f"known: {', '.join(known) or 'none'}"
+        )
+    return named

@@ -13,7 +13,7 @@ from dataclasses import dataclass, field, fields, replace
 from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
-from cogmodel.model.parameters import Parameter, parameters_of, qualify, set_values
+from cogmodel.model.parameters import Parameter, parameters_of, qualified_values, set_values
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
 from cogmodel.physics import DART, PYMUNK, Engine
 
@@ -67,14 +67,7 @@ class Variant:
         """This variant (same name) with some parameters changed; ``beta`` and ``lapse`` stand for
         ``choice.beta`` and ``choice.lapse``. An unknown name or a value out of bounds is a
         :class:`CogmodelError`."""
-        named = {qualify(n): v for n, v in values.items()}
-        known = self.parameters()
-        unknown = [n for n in named if n not in known]
-        if unknown:
-            raise CogmodelError(
-                f"variant {self.name}: unknown parameter(s) {', '.join(unknown)}; "
-                f"known: {', '.join(known) or 'none'}"
-            )
+        named = qualified_values(self.name, values, self.parameters())
         parts: dict[str, object] = {}
         for part in PARTS:
             mine = {n.split(".", 1)[1]: v for n, v in named.items() if n.split(".")[0] == part}
