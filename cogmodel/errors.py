@@ -11,3 +11,15 @@ class ProblemFileError(CogmodelError):
 
 class DataFileError(CogmodelError):
     """A human-data file is malformed or does not match the problem set."""
+
+
+class OptionError(CogmodelError):
+    """A command-line option has a value the command cannot use."""
+
+
+class OutputError(CogmodelError):
+    """An output folder or file cannot be written (permissions, a file in the way, a full disk)."""
+
+
+class CacheError(CogmodelError):
+    """The disk cache cannot be used: its folder is not writable or an entry is not a file."""
