@@ -31,7 +31,8 @@ from typing import Any, TypeVar
 
 import numpy as np
 
-from cogmodel.fileio import atomic_write
+from cogmodel.errors import CacheError
+from cogmodel.fileio import atomic_write, check_writable_folder
 
 #: Bump when the entry file layout or the canonical serialisation changes.
 FORMAT_VERSION = 1
@@ -125,12 +126,27 @@ class Cache:
     def path(self, key: str) -> Path:
         return self.root / key[:2] / f"{key}.pkl"
 
+    def check(self, label: str = "cache folder") -> None:
+        """Raise :class:`CacheError` unless entries can be stored: before any computing, so an
+        unwritable cache is not found only when the first result is ready."""
+        if self.enabled:
+            check_writable_folder(self.root, label, CacheError)
+
     def load(self, key: str) -> tuple[bool, Any]:
-        """(True, value) for a sound entry; (False, None) when absent or not to be trusted."""
+        """(True, value) for a sound entry; (False, None) when absent or not to be trusted.
+
+        An entry that cannot be read at all (a folder in its place, no permission) is a
+        :class:`CacheError`: recomputing could not store the result there either.
+        """
+        path = self.path(key)
         try:
-            data = self.path(key).read_bytes()
+            data = path.read_bytes()
         except FileNotFoundError:
             return False, None
+        except OSError as exc:
+            raise CacheError(
+                f"{path}: cache entry cannot be read ({exc.strerror}); remove it"
+            ) from None
         header, sep, payload = data.partition(b"\n")
         fields = header.split(b" ")
         expected = [_MAGIC, str(FORMAT_VERSION).encode(), key.encode()]
