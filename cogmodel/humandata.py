@@ -9,6 +9,8 @@ Two layouts are read (format documented in data/README.md):
 ``kind`` is ``binomial`` (value = share of ``n`` people who used one hand; a participant's response
 is 0 or 1) or ``rating`` (value = mean of ``n`` judgments on a 0-1 scale, 1 = "only one hand").
 Every check raises :class:`DataFileError` with one line naming the file, row and column.
+Problem ids are integers from 1 to 2**63 - 1 (as in problem files) and ``n`` is at most
+:data:`MAX_N`: beyond that a number is a typo, or would wrap round when stored as an integer.
 """
 
 from __future__ import annotations
@@ -19,7 +21,9 @@ import numpy as np
 import pandas as pd
 
 from cogmodel.errors import DataFileError
+from cogmodel.fileio import check_input_file
 from cogmodel.scene import ProblemSet
+from cogmodel.scene.loading import ID_MAX
 
 #: The paper's data (digitized from its Figure 2), shipped with the repository.
 DEFAULT_DATA = Path(__file__).resolve().parents[1] / "data" / "human.csv"
@@ -27,6 +31,8 @@ DEFAULT_DATA = Path(__file__).resolve().parents[1] / "data" / "human.csv"
 KINDS = ("binomial", "rating")
 AGGREGATED = ("problem", "experiment", "kind", "value", "n")
 PER_PARTICIPANT = ("participant", "problem", "experiment", "kind", "response")
+#: The largest number of participants behind one value that is not a typo.
+MAX_N = 1_000_000
 
 
 def load_human_data(
@@ -39,10 +45,11 @@ def load_human_data(
     data must exist in it.
     """
     path = Path(path)
+    check_input_file(path, DataFileError)
     try:
         raw = pd.read_csv(path, skipinitialspace=True)
-    except FileNotFoundError:
-        raise DataFileError(f"{path}: file not found") from None
+    except OSError as exc:
+        raise DataFileError(f"{path}: cannot read: {exc.strerror or exc}") from None
     except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise DataFileError(f"{path}: not a readable CSV file: {exc}".splitlines()[0]) from None
     columns = set(raw.columns)
@@ -52,12 +59,12 @@ def load_human_data(
         data.attrs["participants"] = rows
     else:
         data = _check(raw, path, AGGREGATED, "value")
-        bad = data["n"] != np.floor(data["n"])
-        if bad.any() or (data["n"] < 1).any():
-            row = int(np.flatnonzero(bad | (data["n"] < 1))[0])
+        bad = (data["n"] != np.floor(data["n"])) | (data["n"] < 1) | (data["n"] > MAX_N)
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
             raise DataFileError(
-                f"{path}: row {row + 2}, column n: expected a positive integer "
-                f"number of participants"
+                f"{path}: row {row + 2}, column n: expected an integer number of participants "
+                f"from 1 to {MAX_N}"
             )
         data["n"] = data["n"].astype(int)
         dup = data.duplicated(["problem", "experiment"])
@@ -105,10 +112,17 @@ def _check(raw: pd.DataFrame, path: Path, required: tuple[str, ...], value: str)
                 f"{path}: row {row + 2}, column {col}: not a number: {df[col].iloc[row]!r}"
             )
         df[col] = converted
-    if (df["problem"] != np.floor(df["problem"])).any():
-        row = int(np.flatnonzero(df["problem"] != np.floor(df["problem"]))[0])
-        raise DataFileError(f"{path}: row {row + 2}, column problem: expected an integer id")
-    df["problem"] = df["problem"].astype(int)
+    ids = df["problem"]
+    # integer columns compare exactly; in a float column 2**63 equals float(ID_MAX) and would wrap
+    too_big = ids >= 2.0**63 if ids.dtype.kind == "f" else ids > ID_MAX
+    bad_id = (ids != np.floor(ids)) | (ids < 1) | too_big
+    if bad_id.any():
+        row = int(np.flatnonzero(bad_id)[0])
+        raise DataFileError(
+            f"{path}: row {row + 2}, column problem: expected an integer id from 1 to "
+            f"2**63 - 1, got {ids.iloc[row]}"
+        )
+    df["problem"] = df["problem"].astype(np.int64)
     outside = (df[value] < 0) | (df[value] > 1)
     if outside.any():
         row = int(np.flatnonzero(outside)[0])
