@@ -12,7 +12,7 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -151,11 +151,14 @@ def run_model(
     use_cache: bool = True,
     n_jobs: int = 1,
     scheduler: str | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> ModelRun:
     """Compute the outcomes every variant needs and turn them into predictions.
 
     ``n_jobs`` joblib processes work on problems in parallel; ``scheduler`` (a Dask distributed
     address such as ``tcp://host:8786``) sends the same jobs to that cluster instead.
+    ``progress(done, total)`` is called as the problems not in the cache finish (in any order),
+    first with ``done = 0``.
     """
     names = [v.name for v in variants]
     if len(set(names)) != len(names):
@@ -167,9 +170,16 @@ def run_model(
     results = [cached_result(p, needs, cache) for p in problems]
     todo = [p for p, r in zip(problems, results, strict=True) if r is None]
     if todo:
-        jobs = (joblib.delayed(problem_outcomes)(p, needs, cache) for p in todo)
+        jobs = (joblib.delayed(_numbered)(i, p, needs, cache) for i, p in enumerate(todo))
         n = min(n_jobs, len(todo)) if n_jobs > 0 else n_jobs
-        done = iter(_on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n)(jobs))
+        finished: dict[int, ProblemResult] = {}
+        if progress:
+            progress(0, len(todo))
+        for i, result in _on_dask(scheduler, jobs) if scheduler else _locally(n, jobs):
+            finished[i] = result
+            if progress:
+                progress(len(finished), len(todo))
+        done = (finished[i] for i in range(len(todo)))
         results = [r if r is not None else next(done) for r in results]
     outcomes = {p.id: r.outcomes for p, r in zip(problems, results, strict=True)}
     searches = {
@@ -190,11 +200,20 @@ def run_model(
     return ModelRun(ids, tuple(variants), outcomes, predictions, searches)
 
 
+def _numbered(i: int, problem: Problem, needs: Needs, cache: Cache) -> tuple[int, ProblemResult]:
+    """A job's result with its number, as the jobs finish in any order."""
+    return i, problem_outcomes(problem, needs, cache)
+
+
+def _locally(n_jobs: int, jobs: Iterable) -> Iterator[tuple[int, ProblemResult]]:
+    return joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")(jobs)
+
+
 #: How long to wait for a Dask scheduler before giving up with a clear error.
 DASK_CONNECT_TIMEOUT = "10s"
 
 
-def _on_dask(address: str, jobs: Iterable) -> list:
+def _on_dask(address: str, jobs: Iterable) -> Iterator[tuple[int, ProblemResult]]:
     try:
         from dask.distributed import Client
     except ImportError as exc:  # the optional extra is missing
@@ -206,7 +225,8 @@ def _on_dask(address: str, jobs: Iterable) -> list:
     except OSError as exc:
         raise CogmodelError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
     with client, joblib.parallel_config(backend="dask"):
-        return joblib.Parallel(n_jobs=-1)(jobs)  # as many as the cluster has workers
+        # as many as the cluster has workers
+        yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(jobs)
 
 
 def predict(
