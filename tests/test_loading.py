@@ -141,4 +141,5 @@ def test_gallery_writes_one_png_per_problem(tmp_path, capsys):
     assert "problems/problem_01.png" in md
     png = tmp_path / "rep" / "problems" / "problem_01.png"
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert not [p for p in (tmp_path / "rep").rglob(".*")]  # no temporary files left
+    assert not list((tmp_path / "rep").rglob(".*.tmp"))  # no temporary files left
+    assert not list(tmp_path.glob(".rep.*"))  # nor its staging folder

@@ -105,12 +105,12 @@ def test_cli_writes_reports(tmp_path: Path, capsys: pytest.CaptureFixture) -> No
             "--cache-dir",
             str(tmp_path / "c"),
             "--out",
-            str(tmp_path),
+            str(tmp_path / "out"),
         ]
     )
     assert code == 0
     assert "symbolic-efficient" in capsys.readouterr().out
-    with (tmp_path / "predictions.csv").open() as f:
+    with (tmp_path / "out" / "predictions.csv").open() as f:
         rows = list(csv.DictReader(f))
     assert [(r["problem"], r["beta"]) for r in rows] == [
         ("2", "1"),

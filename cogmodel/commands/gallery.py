@@ -7,17 +7,15 @@ from pathlib import Path
 
 from matplotlib.figure import Figure
 
-from cogmodel.commands import add_problems_option
+from cogmodel.commands import add_out_option, add_problems_option, output_folder
 from cogmodel.fileio import atomic_write, display_path, save_figure
 from cogmodel.report import draw_scene
-from cogmodel.scene import ProblemSet, load_problems
+from cogmodel.scene import DEFAULT_PROBLEMS, ProblemSet, load_problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_problems_option(parser)
-    parser.add_argument(
-        "--out", default="reports", metavar="DIR", help="output directory (default: reports/)"
-    )
+    add_out_option(parser, "problems.md and problems/", "problems")
 
 
 def write_gallery(ps: ProblemSet, out: Path) -> Path:
@@ -42,6 +40,10 @@ def write_gallery(ps: ProblemSet, out: Path) -> Path:
 
 
 def run(args: argparse.Namespace) -> int:
-    md = write_gallery(load_problems(args.problems), Path(args.out))
-    print(f"wrote {md}")
+    problems = load_problems(args.problems)
+    out = output_folder(args, "gallery", [("--problems", DEFAULT_PROBLEMS)])
+    out.check(["problems.md"])
+    with out.replace() as staging:
+        write_gallery(problems, staging)
+    print(f"wrote {len(out.written)} files to {display_path(out.path)}")
     return 0

@@ -7,9 +7,11 @@ from __future__ import annotations
 
 import argparse
 import json
+from pathlib import Path
 
 from cogmodel.commands import add_problems_option
 from cogmodel.errors import CogmodelError
+from cogmodel.fileio import check_writable_folder
 from cogmodel.geometry import execute
 from cogmodel.scene import load_problems
 from cogmodel.symbolic.plan import Plan
@@ -65,6 +67,8 @@ def run(args: argparse.Namespace) -> int:
         problem = problems.problem(args.problem)
     except KeyError:
         raise CogmodelError(f"{args.problems}: problems: no problem {args.problem}") from None
+    if args.png:
+        check_writable_folder(Path(args.png).parent, "--png")
     solutions = solve(problem, args.plan_set)
     plan = choose_plan(solutions.plans, args.plan, problem.id)
     motion = execute(plan, problem)

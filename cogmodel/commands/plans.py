@@ -6,7 +6,7 @@ import argparse
 import json
 import sys
 
-from cogmodel.commands import add_problems_option
+from cogmodel.commands import add_problems_option, integer, number
 from cogmodel.errors import CogmodelError
 from cogmodel.scene import Problem, load_problems
 from cogmodel.symbolic import FIX_RULES, PLAN_SETS, Budget, Plan, SolutionSet, solve
@@ -15,7 +15,9 @@ from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("problem", nargs="?", type=int, help="problem id (omit with --summary)")
-    parser.add_argument("--set", dest="plan_set", choices=PLAN_SETS, default="efficient")
+    parser.add_argument(
+        "--set", dest="plan_set", choices=PLAN_SETS, default="efficient", help="plan set"
+    )
     parser.add_argument(
         "--summary",
         action="store_true",
@@ -23,28 +25,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print JSON")
     add_problems_option(parser)
-    parser.add_argument("--method", choices=("enumerate", "mcts"), default="enumerate")
+    parser.add_argument(
+        "--method", choices=("enumerate", "mcts"), default="enumerate", help="search method"
+    )
     parser.add_argument(
         "--fix-rule",
         choices=FIX_RULES,
         default="final",
         help="final: Fix only onto final supports (default); relative: the paper's Fig. 3C/D",
     )
-    parser.add_argument("--seed", type=int, default=0, help="MCTS seed")
+    parser.add_argument("--seed", type=integer(0), default=0, help="MCTS seed")
     parser.add_argument(
         "--max-extra-moves",
-        type=lambda v: None if v == "none" else int(v),
+        type=_extra_moves,
         default=DEFAULT_MAX_EXTRA_MOVES,
         metavar="N|none",
         help=f"enumerate solutions at most N moves longer than the shortest (default "
         f"{DEFAULT_MAX_EXTRA_MOVES}, as the model uses); none: the paper's rule alone",
     )
     defaults = Budget()
-    parser.add_argument("--nodes", type=int, default=defaults.nodes, help="search node budget")
-    parser.add_argument("--seconds", type=float, default=defaults.seconds, help="time budget")
     parser.add_argument(
-        "--iterations", type=int, default=defaults.iterations, help="MCTS iterations"
+        "--nodes", type=integer(1), default=defaults.nodes, help="search node budget"
     )
+    parser.add_argument(
+        "--seconds", type=number(0.0, strict=True), default=defaults.seconds, help="time budget"
+    )
+    parser.add_argument(
+        "--iterations", type=integer(1), default=defaults.iterations, help="MCTS iterations"
+    )
+
+
+def _extra_moves(text: str) -> int | None:
+    """``--max-extra-moves``: a count of at least 0, or ``none`` (no bound)."""
+    return None if text == "none" else integer(0)(text)
 
 
 def plan_json(plan: Plan) -> dict:

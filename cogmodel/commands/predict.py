@@ -1,20 +1,31 @@
-"""Predict P(one hand) per problem and variant; write reports/solutions.csv and predictions.csv."""
+"""Predict P(one hand) per problem and variant; write solutions.csv and predictions.csv.
+
+The two tables are written together into ``--out``, so they always come from the same run.
+``--out`` has no default: reports/ holds the report of ``cogmodel reproduce``, whose own
+predictions.csv belongs to its fits and must not be replaced by a partial run.
+"""
 
 from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
-from cogmodel.commands import add_problems_option, add_variant_options, selected_variants
-from cogmodel.errors import CogmodelError
-from cogmodel.fileio import display_path
+from cogmodel.commands import (
+    ProgressBar,
+    add_problems_option,
+    add_run_options,
+    add_variant_options,
+    check_cache,
+    number,
+    selected_variants,
+    warn_unstable,
+)
+from cogmodel.errors import OptionError
+from cogmodel.fileio import OutputFolder, display_path
 from cogmodel.model.predict import run_model
 from cogmodel.model.variants import PRESETS
-from cogmodel.report.tables import write_run_tables
+from cogmodel.report.tables import PREDICTIONS_CSV, SOLUTIONS_CSV, write_run_tables
 from cogmodel.scene import load_problems
-
-_REPO = Path(__file__).resolve().parents[2]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -23,9 +34,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--beta",
         action="append",
-        type=float,
+        type=number(0.0),
         metavar="B",
-        help="inverse temperature for predictions.csv (repeatable; default 1)",
+        help="inverse temperature for predictions.csv, at least 0 (repeatable; default 1)",
     )
     parser.add_argument(
         "--problem",
@@ -34,29 +45,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="ID",
         help="only this problem (repeatable; default: all)",
     )
-    parser.add_argument(
-        "--jobs",
-        type=int,
-        default=-1,
-        metavar="N",
-        help="joblib processes for the problems not in the cache (default -1: one per core)",
-    )
+    add_run_options(parser)
     parser.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="run the problems on this Dask distributed scheduler (e.g. tcp://host:8786)",
     )
     parser.add_argument(
-        "--cache-dir",
-        metavar="DIR",
-        help="disk cache (default: $COGMODEL_CACHE or .cache/cogmodel in the repository)",
-    )
-    parser.add_argument("--no-cache", action="store_true", help="compute everything afresh")
-    parser.add_argument(
         "--out",
-        default=str(_REPO / "reports"),
+        required=True,
         metavar="DIR",
-        help="where solutions.csv and predictions.csv go (default: reports/)",
+        help="folder for solutions.csv and predictions.csv (not reports/: that is the report's)",
     )
 
 
@@ -67,10 +66,14 @@ def run(args: argparse.Namespace) -> int:
         known = {p.id for p in problems}
         missing = sorted(set(args.problem) - known)
         if missing:
-            raise CogmodelError(f"{args.problems}: no problem(s) {missing}")
+            raise OptionError(f"--problem: {args.problems} has no problem(s) {missing}")
         problems = tuple(p for p in problems if p.id in set(args.problem))
     variants = selected_variants(args)
     betas = args.beta or [1.0]
+    out = OutputFolder(args.out, "predict")
+    out.check([PREDICTIONS_CSV, SOLUTIONS_CSV])
+    check_cache(args, out)
+    warn_unstable(problem_set, problems)
     start = time.perf_counter()
     result = run_model(
         problems,
@@ -79,8 +82,12 @@ def run(args: argparse.Namespace) -> int:
         use_cache=not args.no_cache,
         n_jobs=args.jobs,
         scheduler=args.scheduler,
+        progress=ProgressBar("predicting", args.quiet),
     )
-    pred, sol = write_run_tables(result, Path(args.out), {v.name: betas for v in variants})
+    with out.replace() as staging:
+        write_run_tables(result, staging, {v.name: betas for v in variants})
+    if args.quiet:
+        return 0
     print(
         f"{len(problems)} problems x {len(variants)} variants in "
         f"{time.perf_counter() - start:.1f} s"
@@ -95,5 +102,5 @@ def run(args: argparse.Namespace) -> int:
             f"  note: the planner ran out of budget on problem {problem} "
             f"({plan_set.which} plans): its solution set is partial"
         )
-    print(f"wrote {display_path(sol)} and {display_path(pred)}")
+    print(f"wrote {' and '.join(out.written)} to {display_path(out.path)}")
     return 0

@@ -3,7 +3,9 @@
 The main job. From a problem file and a data file (default: the paper's) it predicts every
 variant (cached), fits the temperature per variant and experiment, cross-validates, bootstraps
 the correlations and paired comparisons, and writes report.md with CSV twins and figures.
-The problem and data files are checked against each other before anything is computed.
+The problem and data files are checked against each other, and the output and cache folders
+for writing, before anything is computed. The report folder is replaced as a whole
+(:class:`cogmodel.fileio.OutputFolder`): a failed or killed run leaves the old report.
 """
 
 from __future__ import annotations
@@ -13,25 +15,27 @@ import shlex
 import time
 from pathlib import Path
 
-from cogmodel.commands import add_problems_option, add_variant_options, selected_variants
+from cogmodel.commands import (
+    ProgressBar,
+    add_out_option,
+    add_problems_option,
+    add_run_options,
+    add_variant_options,
+    check_cache,
+    integer,
+    output_folder,
+    selected_variants,
+    warn_unstable,
+)
 from cogmodel.fileio import display_path
 from cogmodel.fitting import DEFAULT_COMPARISONS, METHODS, Analysis, analyse
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
 from cogmodel.model.predict import ModelRun, run_model
 from cogmodel.model.variants import PRESETS
 from cogmodel.report.figures import plan_drawings
-from cogmodel.report.report import write_report
+from cogmodel.report.report import REPORT, write_report
 from cogmodel.report.tables import PREDICTIONS_CSV, SOLUTIONS_CSV, write_run_tables
-from cogmodel.scene import load_problems
-
-_REPO = Path(__file__).resolve().parents[2]
-
-
-def _positive(text: str) -> int:
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
+from cogmodel.scene import DEFAULT_PROBLEMS, Problem, ProblemSet, load_problems
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -42,12 +46,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="FILE",
         help="data file (default: data/human.csv)",
     )
+    add_out_option(parser, "the report", "problems and data")
+    parser.add_argument("--seed", type=integer(0), default=0, metavar="N", help="bootstrap seed")
     parser.add_argument(
-        "--out", default=str(_REPO / "reports"), metavar="DIR", help="report folder"
-    )
-    parser.add_argument("--seed", type=int, default=0, metavar="N", help="bootstrap seed")
-    parser.add_argument(
-        "--samples", type=_positive, default=10_000, metavar="N", help="bootstrap samples"
+        "--samples", type=integer(1), default=10_000, metavar="N", help="bootstrap samples"
     )
     add_variant_options(parser, list(PRESETS))
     parser.add_argument(
@@ -64,15 +66,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         action="store_true",
         help="resample problems only, even if the data has one row per participant",
     )
-    parser.add_argument(
-        "--jobs",
-        type=int,
-        default=-1,
-        metavar="N",
-        help="joblib processes for the predictions not in the cache (default -1: one per core)",
-    )
-    parser.add_argument("--cache-dir", metavar="DIR", help="prediction cache folder")
-    parser.add_argument("--no-cache", action="store_true", help="compute predictions afresh")
+    add_run_options(parser)
     parser.add_argument(
         "--no-progress", action="store_true", help="no progress bars (e.g. in CI logs)"
     )
@@ -129,18 +123,27 @@ def write_predictions(run: ModelRun, analysis: Analysis, out: Path) -> list[Path
 
 def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
+    # every check before any computing: inputs, variants, output and cache folders
     problem_set = load_problems(args.problems)
-    data = load_human_data(args.data, problem_set)  # every check before any computing
+    data = load_human_data(args.data, problem_set)
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
     variants = selected_variants(args)
-    print(f"predicting {len(problems)} problems x {len(variants)} variants ...", flush=True)
+    out = output_folder(
+        args, "reproduce", [("--problems", DEFAULT_PROBLEMS), ("--data", DEFAULT_DATA)]
+    )
+    out.check([REPORT, PREDICTIONS_CSV, SOLUTIONS_CSV])
+    check_cache(args, out)
+    warn_unstable(problem_set, problems)
+    if not args.quiet:
+        print(f"predicting {len(problems)} problems x {len(variants)} variants ...", flush=True)
     model = run_model(
         problems,
         variants,
         cache_dir=args.cache_dir,
         use_cache=not args.no_cache,
         n_jobs=args.jobs,
+        progress=ProgressBar("predicting", args.quiet or args.no_progress),
     )
     predicted = time.perf_counter()
     analysis = analyse(
@@ -152,11 +155,35 @@ def run(args: argparse.Namespace) -> int:
         fit_lapse=True if args.fit_lapse else None,
         comparisons=DEFAULT_COMPARISONS,
         participants=not args.no_participants,
-        progress=not args.no_progress,
+        progress=not (args.no_progress or args.quiet),
     )
-    out = Path(args.out)
-    written = write_predictions(model, analysis, out)
-    written += write_report(
+    with out.replace() as staging:
+        write_report_folder(args, problem_set, problems, variants, model, analysis, staging)
+    end = time.perf_counter()
+    if args.quiet:
+        return 0
+    print(
+        f"predictions {predicted - start:.1f} s, fitting and report {end - predicted:.1f} s; "
+        f"wrote {len(out.written)} files to {display_path(out.path)}"
+    )
+    for e in analysis.experiments:
+        best = analysis.best(e)
+        print(f"  {e}: best variant by AIC {best.variant} (beta {best.beta:.3f}, r {best.r:.3f})")
+    return 0
+
+
+def write_report_folder(
+    args: argparse.Namespace,
+    problem_set: ProblemSet,
+    problems: list[Problem],
+    variants: list,
+    model: ModelRun,
+    analysis: Analysis,
+    out: Path,
+) -> None:
+    """The predictions and the report, into ``out`` (the staging folder of the report)."""
+    write_predictions(model, analysis, out)
+    write_report(
         analysis,
         out,
         title=f"Model comparison: {Path(args.problems).stem} problems, {Path(args.data).stem} data",
@@ -172,12 +199,3 @@ def run(args: argparse.Namespace) -> int:
             SOLUTIONS_CSV: "every solution with its costs, verdict and reason",
         },
     )
-    end = time.perf_counter()
-    print(
-        f"predictions {predicted - start:.1f} s, fitting and report {end - predicted:.1f} s; "
-        f"wrote {len(written)} files to {out}"
-    )
-    for e in analysis.experiments:
-        best = analysis.best(e)
-        print(f"  {e}: best variant by AIC {best.variant} (beta {best.beta:.3f}, r {best.r:.3f})")
-    return 0

@@ -10,12 +10,13 @@ from __future__ import annotations
 
 import argparse
 import json
-from pathlib import Path
 
 from cogmodel.commands import add_problems_option
-from cogmodel.fileio import atomic_write, display_path
+from cogmodel.fileio import OutputFolder, atomic_write, display_path
 from cogmodel.physics import ENGINES, Engine, check_stability
 from cogmodel.scene import Scene, load_problems
+
+STABILITY_MD = "stability.md"
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -74,6 +75,9 @@ def markdown(entries: list[dict], engines: tuple[str, ...], source: str) -> str:
 
 def run(args: argparse.Namespace) -> int:
     problems = load_problems(args.problems)
+    out = OutputFolder(args.out, "stability") if args.out else None
+    if out:
+        out.check([STABILITY_MD])
     names = tuple(ENGINES) if args.engine == "both" else (args.engine,)
     entries = [
         check_entry(scene, tuple(ENGINES[n] for n in names)) for scene in problems.configurations
@@ -84,10 +88,11 @@ def run(args: argparse.Namespace) -> int:
         for entry in entries:
             cells = [f"{e}: {verdict_text(entry[e]):<18}" for e in names]
             print(f"configuration {entry['id']!s:>4}  " + "  ".join(cells))
-    if args.out:
-        path = atomic_write(
-            Path(args.out) / "stability.md", markdown(entries, names, display_path(args.problems))
-        )
-        print(f"wrote {path}")
+    if out:
+        with out.replace() as staging:
+            atomic_write(
+                staging / STABILITY_MD, markdown(entries, names, display_path(args.problems))
+            )
+        print(f"wrote {display_path(out.path / STABILITY_MD)}")
     ok = all(entry[e].get("stable", False) for entry in entries for e in names)
     return 0 if ok else 1
