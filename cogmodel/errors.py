@@ -2,7 +2,12 @@
 
 
 class CogmodelError(Exception):
-    """Base of every user-facing error: the message names the file and field at fault."""
+    """Base of every user-facing error: the message names the file and field at fault.
+
+    The message is kept on one line whatever it quotes (a TOML key may hold a newline)."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(" ".join(str(message).splitlines()))
 
 
 class ProblemFileError(CogmodelError):
