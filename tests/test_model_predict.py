@@ -157,3 +157,24 @@ def test_planner_parameters_are_part_of_the_plan_set(problems: list, tmp_path: P
     for p, sol in zip(problems, preds[variant.name].solutions, strict=True):
         plans = solve(p, "efficient", fix_rule="relative").plans
         assert sol.cost == tuple(float(q.makespan) for q in plans)
+
+
+@pytest.mark.parametrize("n_jobs", [1, 2])
+def test_progress_counts_the_problems_not_in_the_cache(
+    problems: list, tmp_path: Path, n_jobs: int
+) -> None:
+    calls: list[tuple[int, int]] = []
+    first = run_model(
+        problems[:3],
+        [SYMBOLIC_EFFICIENT],
+        cache_dir=tmp_path,
+        n_jobs=n_jobs,
+        progress=lambda done, total: calls.append((done, total)),
+    )
+    assert calls == [(0, 3), (1, 3), (2, 3), (3, 3)]
+    calls.clear()
+    again = run_model(
+        problems[:4], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path, progress=lambda *a: calls.append(a)
+    )
+    assert calls == [(0, 1), (1, 1)]  # three come from the cache
+    assert again.predictions["symbolic-efficient"].problems == (*first.problems, SMALL[3])
