@@ -1,191 +1,199 @@
 """Geometric solver benchmark: our SCP (cvxpy + Clarabel on DART) against rai's KOMO, per plan.
 
-For the minimal one-hand and two-hand plans of the first problems of ``problems/paper.toml``:
+For the minimal one-hand and two-hand plans (the paper's efficient plan set) of the first
+``N_PROBLEMS`` problems of ``problems/paper.toml`` (default 6; 34 is all of them, 63 plans):
 
-* ours, cold: ``execute(plan)`` with the keyframe-IK and segment caches cleared (the cvxpy
-  programs, built once per process and structure, are built before timing); also ms per
-  keyframe (IK, grasp/placement search, effort) and per trajectory segment;
-* KOMO: the same skeleton on a rai model of the same robot (same joints, link lengths, limits):
-  at each timestamp the same grasp-centre pose as our keyframe (position and the approach and
-  closing axes), ``stable`` mode switches for grasp and release, 20 slices per timestamp, order 2
-  (squared accelerations), joint limits and collisions (blocks, table and palm spheres); timed
-  from building the KOMO problem to the NLP solver's return.
+* ours: ``execute(plan, problem)`` cold (the keyframe-IK and segment caches cleared), plus our
+  program builds amortised: the cvxpy programs are built and compiled once per process and
+  structure, so the seconds that costs for the benchmark's plans (a first pass over them minus
+  a cold second one) are spread over the plans of a full prediction (the paper's efficient
+  plan set of all 34 problems, counted here) and that share is added to each plan's time;
+* KOMO: the same problem (see ``komo_problem.py``: our keyframes and waypoints as targets and as
+  the initialisation's knots, carried blocks as passengers, the same collision pairs and
+  margins), timed from building the KOMO problem to the NLP solver's return (the rai Config,
+  like our robot, is built before);
+* one ruler: each trajectory is feasible if our own check (end and waypoint errors, collision
+  violations, tilt, joint and velocity limits) finds nothing beyond 1 mm (1 mrad); only plans
+  feasible for both are compared.
 
-Each plan is solved ``REPEATS`` times by each solver, taking turns, and the fastest run counts.
+The two solvers take turns on each plan, ``REPEATS`` times, and each one's fastest run counts.
+Targets on the jointly feasible plans (reported, not tuned for): median ratio ours/KOMO <= 0.5,
+worst <= 1.0.
 
 Run: ``python benchmarks/bench_geometry.py [N_PROBLEMS]`` (needs the ``bench`` extra: robotic,
-and Debian's liblapack3). Prints one row per plan and the median ratio.
+and Debian's liblapack3; without them it says so and exits 0).
 """
 
 from __future__ import annotations
 
-import math
 import statistics
 import sys
 import time
 
-import numpy as np
-
-from cogmodel.geometry import ARMS, execute, robot
+from cogmodel.geometry import execute
 from cogmodel.geometry import ik as ik_module
+from cogmodel.geometry import motion as motion_module
 from cogmodel.geometry import trajectory as trajectory_module
-from cogmodel.geometry.robot import ARM_JOINTS, arm_chain
 from cogmodel.scene import load_problems
-from cogmodel.symbolic.search import solve
+from cogmodel.variants import PlanSet
 
 #: Each plan is solved this many times by each solver and the fastest run is reported (the
 #: machine may be shared; the minimum is the least disturbed measurement of either).
 REPEATS = 5
+#: Targets on the jointly feasible plans (issue 18): median and worst ratio ours/KOMO.
+TARGET_MEDIAN, TARGET_WORST = 0.5, 1.0
 
 
-def ours(plan, problem) -> tuple[float, float, int, int, object]:
-    """Cold wall time (s), segment time (s), number of keyframes and of segments, the motion."""
+def ours(plan, problem) -> tuple[float, object]:
+    """Cold wall time (s) of our solver on the plan, and its motion."""
     trajectory_module.solve_segment.cache_clear()
     ik_module._cached.cache_clear()
     t0 = time.perf_counter()
     m = execute(plan, problem)
-    wall = time.perf_counter() - t0
-    return wall, m.solve_seconds, len(plan.steps), len(m.configurations) or 1, m
+    return time.perf_counter() - t0, m
 
 
-def _quat_y(beta: float) -> list[float]:
-    return [math.cos(beta / 2), 0.0, math.sin(beta / 2), 0.0]
+def recorded(plan, problem):
+    """Our motion and the segment problem (SegmentSpec) of each timestamp it solved."""
+    specs = []
+    solve_segment = motion_module.solve_segment
+
+    def record(spec):
+        specs.append(spec)
+        return solve_segment(spec)
+
+    motion_module.solve_segment = record
+    try:
+        return execute(plan, problem), specs
+    finally:
+        motion_module.solve_segment = solve_segment
 
 
-def rai_config(problem):
-    """The robot and the initial blocks as a rai Config (names as in cogmodel)."""
-    import robotic as ry
-
-    rob = robot()
-    spec = rob.spec
-    C = ry.Config()
-    C.addFrame("table").setShape(ry.ST.box, [0.8, 0.4, 0.02]).setPosition([0, 0, -0.01]).setContact(
-        1
-    )
-    torso = C.addFrame("torso").setPosition([0, spec.torso_y, 0])
-    axes = {(0, 0, 1): ry.JT.hingeZ, (1, 0, 0): ry.JT.hingeX, (0, 1, 0): ry.JT.hingeY}
-    for arm in ARMS:
-        offsets, joint_axes = arm_chain(spec, arm)
-        parent = torso.name
-        dofs = rob.arm_dofs(arm)
-        q0 = rob.home()
-        for name, off, ax, d in zip(ARM_JOINTS, offsets, joint_axes, dofs, strict=True):
-            pre = C.addFrame(f"{arm}_{name}_pre", parent).setRelativePosition(list(off))
-            j = C.addFrame(f"{arm}_{name}", pre.name).setJoint(
-                axes[ax], limits=[rob.lower[d], rob.upper[d]]
-            )
-            j.setJointState([q0[d]])
-            parent = j.name
-        # Grasp centre with the end-effector axes (z = approach, y = closing) as in robot.py.
-        grip = C.addFrame(f"{arm}_grip", parent).setRelativePosition(list(rob.ee_offset))
-        grip.setRelativeQuaternion(_rot_to_quat(np.array(robot_ee_rotation())))
-        palm = C.addFrame(f"{arm}_palm", parent).setRelativePosition(list(rob.palm_offset))
-        palm.setShape(ry.ST.sphere, [spec.palm_radius]).setContact(1)
-    for b in problem.initial.blocks:
-        # 2 mm smaller, as our contact tolerance: blocks resting on each other do not collide.
-        size = [b.width - 0.004, b.depth, b.height - 0.004, 0.002]
-        f = C.addFrame(b.name).setShape(ry.ST.ssBox, size)
-        f.setPosition([b.pose.x, 0.0, b.pose.z]).setQuaternion(_quat_y(-b.pose.angle))
-        f.setContact(1)
-    return C
-
-
-def robot_ee_rotation():
-    from cogmodel.geometry.robot import _EE_ROTATION
-
-    return _EE_ROTATION
-
-
-def _rot_to_quat(r: np.ndarray) -> list[float]:
-    w = math.sqrt(max(0.0, 1 + r[0, 0] + r[1, 1] + r[2, 2])) / 2
-    x = math.copysign(math.sqrt(max(0.0, 1 + r[0, 0] - r[1, 1] - r[2, 2])) / 2, r[2, 1] - r[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1 - r[0, 0] + r[1, 1] - r[2, 2])) / 2, r[0, 2] - r[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1 - r[0, 0] - r[1, 1] + r[2, 2])) / 2, r[1, 0] - r[0, 1])
-    return [w, x, y, z]
-
-
-def komo(plan, problem, motion) -> tuple[float, bool, float]:
-    """KOMO on the same skeleton, our keyframe hand poses as targets: (s, feasible, eq error)."""
-    import robotic as ry
-
-    rob = robot()
+def build_seconds(plans) -> float:
+    """Seconds our solver spends once per process on these plans: building and compiling (cvxpy
+    canonicalises a program at its first solve) the programs they need, and any other
+    first-call work: a first pass over the plans minus a second, cold one (caches cleared)."""
     t0 = time.perf_counter()
+    for plan, problem in plans:
+        execute(plan, problem)
+    first = time.perf_counter() - t0
+    second = sum(ours(plan, problem)[0] for plan, problem in plans)
+    return max(0.0, first - second)
+
+
+def komo(plan, problem, motion, specs, init):
+    """KOMO on the plan: (s, KOMO's own feasibility flag, eq, ineq, our verdict)."""
+    import robotic as ry
+    from komo_problem import judge, komo_problem, komo_trajectory, rai_config
+
     C = rai_config(problem)
-    K = ry.KOMO(C, plan.makespan, 20, 2, True)
-    K.addControlObjective([], 2, 1.0)
-    K.addObjective([], ry.FS.accumulatedCollisions, [], ry.OT.eq, [1e1])
-    K.addObjective([], ry.FS.jointLimits, [], ry.OT.ineq, [1e1])
-    steps = len(motion.trajectory) // max(plan.makespan, 1)
-    for t in range(1, plan.makespan + 1):
-        q = motion.trajectory[min(t * steps, len(motion.trajectory) - 1)]
-        for m in plan.at(t):
-            p, rot = rob.hand_pose(q, m.hand)
-            grip = f"{m.hand}_grip"
-            K.addObjective([t], ry.FS.position, [grip], ry.OT.eq, [1e2], list(p))
-            K.addObjective([t], ry.FS.vectorZ, [grip], ry.OT.eq, [1e1], list(rot[:, 2]))
-            K.addObjective([t], ry.FS.vectorY, [grip], ry.OT.eq, [1e1], list(rot[:, 1]))
-            if m.kind == "grasp":
-                K.addModeSwitch([t, -1.0], ry.SY.stable, [grip, m.obj])
-            else:
-                K.addModeSwitch([t, -1.0], ry.SY.stable, ["table", m.obj])
-    ret = ry.NLP_Solver(K.nlp(), verbose=0).solve()
+    t0 = time.perf_counter()
+    K = komo_problem(C, problem, plan, motion, specs, init)
+    solver = ry.NLP_Solver(K.nlp(), verbose=0)
+    ret = solver.solve()
     seconds = time.perf_counter() - t0
-    return seconds, bool(ret.feasible), float(ret.eq)
+    return (
+        seconds,
+        bool(ret.feasible),
+        float(ret.eq),
+        float(ret.ineq),
+        judge(komo_trajectory(C, K, motion), specs),
+    )
+
+
+def _minimal(pool):
+    return min(pool, key=lambda p: (p.makespan, len(p.steps)))
 
 
 def main(n_problems: int = 6) -> None:
-    problems = load_problems().problems[:n_problems]
-    rows = []
-    print(
-        f"{'problem':>7} {'plan':>4} {'s':>2} {'ours ok':>7} {'ours ms':>8} {'seg ms':>7} "
-        f"{'komo ok':>7} {'komo ms':>8} {'ratio':>6}"
-    )
-    keyframe_ms, segment_ms = [], []
-    # Build the parametrised programs once (a per-process cost, like loading KOMO's library).
+    try:
+        import robotic  # noqa: F401
+    except (ImportError, OSError) as exc:
+        print(
+            f"bench_geometry: skipped, rai's KOMO is not installed (pip install '.[bench]'): {exc}"
+        )
+        return
+    from komo_problem import first_guesses, judge
+
+    all_problems = load_problems().problems
+    problems = all_problems[:n_problems]
+    plan_set = PlanSet()  # the paper's: efficient plans
+    plans = []
     for problem in problems:
-        sols = solve(problem)
-        for pool in (sols.one_hand, sols.two_hand):
+        sols = plan_set.solve(problem)
+        for hands, pool in (("one", sols.one_hand), ("two", sols.two_hand)):
             if pool:
-                execute(min(pool, key=lambda p: (p.makespan, len(p.steps))), problem)
-    for problem in problems:
-        sols = solve(problem)
-        for one in (True, False):
-            pool = sols.one_hand if one else sols.two_hand
-            if not pool:
-                continue
-            plan = min(pool, key=lambda p: (p.makespan, len(p.steps)))
-            # The two solvers take turns, so that both see the same state of the machine.
-            runs, komo_runs = [], []
-            for _ in range(REPEATS):
-                runs.append(ours(plan, problem))
+                plans.append((problem, hands, _minimal(pool)))
+    full = sum(len(s.one_hand) + len(s.two_hand) for s in map(plan_set.solve, all_problems))
+    built = build_seconds([(plan, problem) for problem, _, plan in plans])
+    share = built / full
+    print(
+        f"our program builds: {built:.2f} s for these plans' programs, amortised over the "
+        f"{full} plans of a full prediction: {share * 1000:.1f} ms added per plan"
+    )
+    print(
+        f"{'problem':>7} {'plan':>4} {'s':>2} {'ours ok':>7} {'ours ms':>8} "
+        f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6}"
+    )
+    rows = []
+    for problem, hands, plan in plans:
+        motion, specs = recorded(plan, problem)
+        mine = judge(motion.trajectory, specs) if motion.feasible else None
+        init = first_guesses(specs) if motion.feasible else None
+        runs, komo_runs, komo_error = [], [], ""
+        for _ in range(REPEATS):
+            runs.append(ours(plan, problem)[0])
+            if motion.feasible:
                 try:
-                    komo_runs.append(komo(plan, problem, runs[-1][-1]))
+                    komo_runs.append(komo(plan, problem, motion, specs, init))
                 except Exception as exc:  # KOMO's failure is data for this row
-                    print(f"  KOMO failed on problem {problem.id}: {exc}")
-                    komo_runs.append((float("nan"), False, float("nan")))
-            wall, seg, n_kf, n_seg, m = min(runs, key=lambda r: r[0])
-            kt, kok, _ = min(komo_runs, key=lambda r: (r[0] != r[0], r[0]))  # NaN last
-            keyframe_ms.append((wall - seg) / n_kf * 1000)
-            segment_ms.append(seg / n_seg * 1000)
-            ratio = wall / kt if kt == kt else float("nan")
-            rows.append((problem.id, one, plan.makespan, m.feasible, wall, kt, kok, ratio))
-            print(
-                f"{problem.id:>7} {'one' if one else 'two':>4} {plan.makespan:>2} "
-                f"{m.feasible!s:>7} {wall * 1000:8.0f} {seg / n_seg * 1000:7.0f} "
-                f"{kok!s:>7} {kt * 1000:8.0f} {ratio:6.2f}"
-            )
-    ratios = [r[-1] for r in rows if r[-1] == r[-1]]
-    feasible = sum(r[3] for r in rows), sum(r[6] for r in rows)
-    print(f"plans: {len(rows)}; feasible: ours {feasible[0]}, KOMO {feasible[1]}")
-    print(f"median ours/KOMO time ratio per plan: {statistics.median(ratios):.2f}")
+                    komo_error = f"KOMO raised {exc}"
+                    break
+        wall = min(runs) + share
+        ok = motion.feasible and mine.feasible
+        why = motion.reason if not motion.feasible else ("" if mine.feasible else mine.what)
+        if komo_runs:
+            kt = min(r[0] for r in komo_runs)
+            # Feasible only if every repeat is (the repeats are the same deterministic problem).
+            verdicts = [r[4] for r in komo_runs]
+            kok = all(v.feasible for v in verdicts)
+            own = all(r[1] for r in komo_runs)
+            kwhy = "" if kok else max(verdicts, key=lambda v: v.worst).what
+        else:
+            kt, kok, own = float("nan"), False, False
+            kwhy = komo_error or "not run: our solver found no keyframes/segments to give it"
+        ratio = wall / kt if ok and kok else float("nan")
+        rows.append((problem.id, hands, plan.makespan, ok, why, wall, kok, own, kwhy, kt, ratio))
+        print(
+            f"{problem.id:>7} {hands:>4} {plan.makespan:>2} {ok!s:>7} {wall * 1000:8.0f} "
+            f"{kok!s:>7} {own!s:>5} {kt * 1000:8.0f} {ratio:6.2f}",
+            flush=True,
+        )
+    summary(rows)
+
+
+def summary(rows) -> None:
+    n = len(rows)
+    joint = [r for r in rows if r[3] and r[6]]
     print(
-        f"ours: median ms per plan {statistics.median(r[4] for r in rows) * 1000:.0f}, KOMO "
-        f"{statistics.median(r[5] for r in rows) * 1000:.0f}"
+        f"plans: {n}; feasible by our ruler (1 mm): ours {sum(r[3] for r in rows)}, KOMO "
+        f"{sum(r[6] for r in rows)} (KOMO's own flag: {sum(r[7] for r in rows)}), both {len(joint)}"
     )
-    print(
-        f"ours: median ms per keyframe (IK, search, effort) {statistics.median(keyframe_ms):.1f}, "
-        f"per trajectory segment {statistics.median(segment_ms):.1f}"
-    )
+    if joint:
+        ratios = [r[-1] for r in joint]
+        median, worst = statistics.median(ratios), max(ratios)
+        print(
+            f"jointly feasible: median ratio ours/KOMO {median:.2f} (target <= {TARGET_MEDIAN}), "
+            f"worst {worst:.2f} (target <= {TARGET_WORST}); median ms ours "
+            f"{statistics.median(r[5] for r in joint) * 1000:.0f}, KOMO "
+            f"{statistics.median(r[9] for r in joint) * 1000:.0f}"
+        )
+    for r in rows:
+        if not r[3]:
+            print(f"  ours infeasible: problem {r[0]} {r[1]}-hand: {r[4]}")
+    for r in rows:
+        if not r[6]:
+            print(f"  KOMO infeasible: problem {r[0]} {r[1]}-hand: {r[8]}")
 
 
 if __name__ == "__main__":
