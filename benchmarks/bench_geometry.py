@@ -16,7 +16,9 @@ For the minimal one-hand and two-hand plans (the paper's efficient plan set) of 
   violations, tilt, joint and velocity limits) finds nothing beyond 1 mm (1 mrad); only plans
   feasible for both are compared.
 
-The two solvers take turns on each plan, ``REPEATS`` times, and each one's fastest run counts.
+The two solvers take turns on each plan, ``REPEATS`` times (fewer once KOMO has spent
+``SLOW_PLAN`` seconds on it), and each one's fastest run counts; "own" is KOMO's own
+feasibility flag, beside our ruler's verdict.
 Targets on the jointly feasible plans (reported, not tuned for): median ratio ours/KOMO <= 0.5,
 worst <= 1.0.
 
@@ -40,6 +42,9 @@ from cogmodel.variants import PlanSet
 #: Each plan is solved this many times by each solver and the fastest run is reported (the
 #: machine may be shared; the minimum is the least disturbed measurement of either).
 REPEATS = 5
+#: Seconds of KOMO runs on one plan after which it is not repeated further (at least once): a
+#: plan KOMO spends a minute on would otherwise take the benchmark five.
+SLOW_PLAN = 15.0
 #: Targets on the jointly feasible plans (issue 18): median and worst ratio ours/KOMO.
 TARGET_MEDIAN, TARGET_WORST = 0.5, 1.0
 
@@ -133,7 +138,7 @@ def main(n_problems: int = 6) -> None:
     )
     print(
         f"{'problem':>7} {'plan':>4} {'s':>2} {'ours ok':>7} {'ours ms':>8} "
-        f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6}"
+        f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6} {'runs':>4}"
     )
     rows = []
     for problem, hands, plan in plans:
@@ -148,6 +153,8 @@ def main(n_problems: int = 6) -> None:
                     komo_runs.append(komo(plan, problem, motion, specs, init))
                 except Exception as exc:  # KOMO's failure is data for this row
                     komo_error = f"KOMO raised {exc}"
+                    break
+                if sum(r[0] for r in komo_runs) > SLOW_PLAN:
                     break
         wall = min(runs) + share
         ok = motion.feasible and mine.feasible
@@ -166,7 +173,7 @@ def main(n_problems: int = 6) -> None:
         rows.append((problem.id, hands, plan.makespan, ok, why, wall, kok, own, kwhy, kt, ratio))
         print(
             f"{problem.id:>7} {hands:>4} {plan.makespan:>2} {ok!s:>7} {wall * 1000:8.0f} "
-            f"{kok!s:>7} {own!s:>5} {kt * 1000:8.0f} {ratio:6.2f}",
+            f"{kok!s:>7} {own!s:>5} {kt * 1000:8.0f} {ratio:6.2f} {len(runs):>4}",
             flush=True,
         )
     summary(rows)

@@ -53,6 +53,9 @@ from cogmodel.symbolic.plan import Plan
 #: the cores' penetration is not computed), so a radius of 0.1 mm leaves KOMO blind to an
 #: overlap deeper than 0.2 mm; 5 mm sees 10 mm, and rounds a corner by 2 mm on its diagonal.
 EDGE = 5e-3
+#: How much nearer a rounded corner lets two blocks (or a block and the table) come than our
+#: rectangles, at most (a corner against a face at 45 degrees): added to KOMO's margins there.
+ROUNDING = EDGE * (math.sqrt(2) - 1)
 #: Share of our tilt bound that KOMO's inequality gets: its solution meets inequalities only to
 #: its stopping tolerance, and our check allows no excess tilt at all.
 TILT_SHARE = 0.9
@@ -228,7 +231,7 @@ def komo_problem(
                         [block.name, name],
                         ry.OT.ineq,
                         [COLLISION_SCALE],
-                        [-st.tolerance],
+                        [-st.tolerance - ROUNDING],
                     )
             if am.held:
                 ph.over(
@@ -251,7 +254,14 @@ def komo_problem(
         for key, touch in collisions.pairs.items():
             steps = inner[~_exempt_near_touch(touch, inner, st)]
             pair = [flat[key[0]][1], flat[key[1]][1]]
-            ph.over(steps, ry.FS.negDistance, pair, ry.OT.ineq, [COLLISION_SCALE], [-st.tolerance])
+            ph.over(
+                steps,
+                ry.FS.negDistance,
+                pair,
+                ry.OT.ineq,
+                [COLLISION_SCALE],
+                [-st.tolerance - ROUNDING],
+            )
         for (a, i, b, j), touch in collisions.cross.items():
             steps = inner[~_exempt_near_touch(touch, inner, st)]
             probe = f"{spec.arms[a].arm}_{'palm' if i == 0 else 'wrist'}"
@@ -266,7 +276,8 @@ def komo_problem(
         for m in plan.at(t):
             if m.kind == "grasp":
                 K.addModeSwitch([t, -1.0], ry.SY.stable, [f"{m.hand}_grip", m.obj])
-                for rider in _riders(rel, m.obj, held_after - held_before):
+                grasped = {g.obj for g in plan.at(t) if g.kind == "grasp"}
+                for rider in _riders(rel, m.obj, held_after - held_before - grasped):
                     K.addModeSwitch([t, -1.0], ry.SY.stable, [m.obj, rider])
             else:
                 K.addModeSwitch([t, -1.0], ry.SY.stable, ["table", m.obj])
@@ -280,7 +291,7 @@ def _riders(rel, obj: str, newly_held: frozenset[str]) -> list[str]:
     out, todo = [], [obj]
     while todo:
         for above in rel.supported_by(todo.pop(0)):
-            if above in newly_held and above not in out:
+            if above in newly_held and above not in out and above != obj:
                 out.append(above)
                 todo.append(above)
     return out
