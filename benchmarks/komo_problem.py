@@ -250,10 +250,10 @@ def komo_problem(
                     [[-1, 0, 0], [0, 0, -1]],
                     [-tilt, 0, -tilt],
                 )
-        flat = [(am.arm, block.name) for am in spec.arms for block, _ in am.held]
+        flat = [block.name for am in spec.arms for block, _ in am.held]
         for key, touch in collisions.pairs.items():
             steps = inner[~_exempt_near_touch(touch, inner, st)]
-            pair = [flat[key[0]][1], flat[key[1]][1]]
+            pair = [flat[key[0]], flat[key[1]]]
             ph.over(
                 steps,
                 ry.FS.negDistance,
@@ -324,7 +324,7 @@ def komo_trajectory(C, K, motion: Motion) -> np.ndarray:
 def judge(Q: np.ndarray, specs: list[SegmentSpec]) -> Verdict:
     """Our check of a plan's trajectory ``Q`` (makespan * T + 1, 16), segment by segment: the
     end and waypoint errors and the constraint violations our SCP stops on, joint limits,
-    velocity limits (relative excess) and the idle arms' stillness (rad)."""
+    velocity limits (their relative excess) and the idle arms' stillness (rad)."""
     rob = robot()
     worst, what = 0.0, ""
     tol = specs[0].settings.tolerance
@@ -346,13 +346,14 @@ def judge(Q: np.ndarray, specs: list[SegmentSpec]) -> Verdict:
         )
         speed = np.abs(np.diff(seg[:, moving], axis=0)) / max_steps(len(spec.arms), spec.settings)
         drift = float(np.max(np.abs(seg[:, idle] - seg[0, idle]))) if len(idle) else 0.0
+        excess = float(speed.max()) - 1.0
         for value, label in (
-            (err, "end-effector or waypoint error"),
-            (viol, why),
-            (limits, "joint limit"),
-            (float(speed.max()) - 1.0, "velocity limit"),
-            (drift, "an idle arm moves"),
+            (err, f"end-effector or waypoint error {err * 1000:.1f} mm"),
+            (viol, f"{why} {viol * 1000:.1f} (mm, mrad)"),
+            (limits, f"joint limit exceeded by {limits * 1000:.1f} mrad"),
+            (excess, f"velocity limit exceeded by {excess * 100:.0f} %"),
+            (drift, f"an idle arm moves {drift * 1000:.1f} mrad"),
         ):
             if value > worst:
-                worst, what = value, f"t={t + 1}: {label} {value * 1000:.1f} (mm, mrad)"
+                worst, what = value, f"t={t + 1}: {label}"
     return Verdict(worst, what, worst <= tol)
