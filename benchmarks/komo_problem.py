@@ -52,6 +52,9 @@ from cogmodel.symbolic.plan import Plan
 #: measures how deep two boxes overlap only up to the sum of their radii (the swept spheres;
 #: the cores' penetration is not computed), so a radius of 0.1 mm leaves KOMO blind to an
 #: overlap deeper than 0.2 mm; 5 mm sees 10 mm, and rounds a corner by 2 mm on its diagonal.
+#: A deeper overlap rai may even report as a separation (libccd's penetration fails on the
+#: cores): on problem 1's two-hand plan it reads +10.7 mm where the two held blocks overlap by
+#: 47 mm, and KOMO drifts into that overlap even when started from our feasible trajectory.
 EDGE = 5e-3
 #: How much nearer a rounded corner lets two blocks (or a block and the table) come than our
 #: rectangles, at most (a corner against a face at 45 degrees): added to KOMO's margins there.
