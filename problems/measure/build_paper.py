@@ -388,7 +388,14 @@ def build(report: bool) -> tuple[tuple[float, ...], dict[int, dict[str, Pose]]]:
                     )
 
                 if kind[0] == "lean":
-                    poses[name] = solve_lean(pivot(name), poses[kind[1]])
+                    # Measured from the support's own centre in the same photo, so the origin's
+                    # error (configuration 4: R and Y stand 50.5 px apart, not the spots' 57.2,
+                    # which moved the origin 3.3 px) does not move the corner against its support.
+                    sup = poses[kind[1]]
+                    base = sup.x + mean(
+                        (m[name].low_x - m[kind[1]].cx) / scale(0.0) for m in meas
+                    )
+                    poses[name] = solve_lean(base, sup)
                 else:
                     poses.update(lean_pair(name, kind[1], meas, pivot))
             else:
