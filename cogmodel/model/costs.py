@@ -46,7 +46,10 @@ class Makespan:
 class FullCost:
     """f, the paper's full cost: s plus a surcharge per multi-block move and per recovered fall.
 
-    Both surcharges are in cost units (timestamps of s). Their fitting bounds, [0, 5], run from
+    Both surcharges are in cost units (timestamps of s). Under probabilistic physics the fall
+    surcharge is paid per *expected* fall (:attr:`PlanOutcome.expected_falls`, the sum of
+    1 - P(stable) over the plan's configurations); without noise that is the count of recovered
+    falls. Their fitting bounds, [0, 5], run from
     no surcharge to five timestamps, longer than any detour the planner allows
     (``max_extra_moves`` 2 adds two timestamps), so the upper bound is "never worth it".
     """
@@ -57,7 +60,7 @@ class FullCost:
     needs_geometry: ClassVar[bool] = False
     parameters: ClassVar[tuple[Parameter, ...]] = (
         Parameter("multi_block", 0.0, 5.0, "cost per move", "surcharge per multi-block move"),
-        Parameter("fall", 0.0, 5.0, "cost per fall", "surcharge per recovered fall"),
+        Parameter("fall", 0.0, 5.0, "cost per fall", "surcharge per (expected) recovered fall"),
     )
 
     def __call__(self, outcome: PlanOutcome) -> float:
@@ -65,7 +68,7 @@ class FullCost:
         return (
             plan.makespan
             + self.multi_block * plan.multi_block_moves
-            + self.fall * outcome.recoverable_falls
+            + self.fall * outcome.expected_falls
         )
 
 

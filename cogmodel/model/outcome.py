@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Literal
 
+from cogmodel.physics import PerceivedStability
 from cogmodel.symbolic.plan import Plan
 
 Failure = Literal["geometry", "fall"]
@@ -32,7 +34,37 @@ class PlanOutcome:
     #: The body executed the plan's mirror image (hands swapped): see
     #: ``Body.mirror_if_infeasible``.
     mirrored: bool = False
+    #: With a perception: P(stable) of every configuration checked, in order (up to the one
+    #: that discarded the plan); None under deterministic physics.
+    perceived: tuple[PerceivedStability, ...] | None = None
 
     @property
     def recoverable_falls(self) -> int:
         return len(self.falls)
+
+    @property
+    def expected_falls(self) -> float:
+        """The expected number of falls: the sum over configurations of 1 - P(stable) with a
+        perception, else the count of recoverable falls (P(stable) 0 or 1)."""
+        if self.perceived is None:
+            return float(self.recoverable_falls)
+        return sum(1.0 - c.p_stable for c in self.perceived)
+
+    @property
+    def p_stable(self) -> float | None:
+        """P(no configuration falls): the product of the configurations' P(stable), their
+        perceptual noise being independent (None under deterministic physics)."""
+        if self.perceived is None:
+            return None
+        return math.prod(c.p_stable for c in self.perceived)
+
+    @property
+    def p_stable_se(self) -> float | None:
+        """Monte-Carlo standard error of :attr:`p_stable` (delta method over the factors)."""
+        if self.perceived is None:
+            return None
+        ps = [c.p_stable for c in self.perceived]
+        terms = [
+            (c.se * math.prod(ps[:i] + ps[i + 1 :])) ** 2 for i, c in enumerate(self.perceived)
+        ]
+        return math.sqrt(sum(terms))

@@ -13,7 +13,16 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 from cogmodel.geometry import GeometrySettings, RobotSpec
-from cogmodel.physics import DART, Engine, StabilityResult, StabilitySettings, check_stability
+from cogmodel.physics import (
+    DART,
+    Engine,
+    PerceivedStability,
+    Perception,
+    StabilityResult,
+    StabilitySettings,
+    check_stability,
+    perceived_stability,
+)
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FIX_RULES, PLAN_SETS, FixRule
 from cogmodel.symbolic.names import PlanSet as PlanSetName
@@ -62,11 +71,15 @@ class PlanSet:
 @dataclass(frozen=True)
 class Physics:
     """How a plan's intermediate configurations are checked: an engine (:data:`DART`, the
-    paper's; :data:`PYMUNK`, the 2D ablation; or None, the symbolic variants' "no check") and the
-    stability statistic's settings (threshold, duration, burn-in: the paper's by default)."""
+    paper's; :data:`PYMUNK`, the 2D ablation; or None, the symbolic variants' "no check"), the
+    stability statistic's settings (threshold, duration, burn-in: the paper's by default), and
+    the observer's perception: None (the paper's) judges the configuration as encoded; a
+    :class:`Perception` judges it by P(stable) under perceptual noise (the noisy variants; how
+    P(stable) enters a plan is described in :mod:`cogmodel.model.rollout`)."""
 
     engine: Engine | None = DART
     stability: StabilitySettings = field(default_factory=StabilitySettings)
+    perception: Perception | None = None
 
     def __post_init__(self) -> None:
         if self.engine is not None and not callable(getattr(self.engine, "simulation", None)):
@@ -79,6 +92,14 @@ class Physics:
     def name(self) -> str:
         """The engine's name, or ``none``: the label reports and ``solutions.csv`` use."""
         return NO_ENGINE if self.engine is None else self.engine.name
+
+    def perceive(self, scene: Scene, held: frozenset[str]) -> PerceivedStability:
+        """The configuration's P(stable) under this physics' perception (which must be set)."""
+        if self.engine is None or self.perception is None:
+            raise ValueError("Physics.perceive needs an engine and a perception")
+        return perceived_stability(
+            scene, self.perception, engine=self.engine, held=held, settings=self.stability
+        )
 
     def check(self, scene: Scene, held: frozenset[str]) -> StabilityResult:
         """The configuration's verdict, simulated on to rest if it falls (the settled poses)."""

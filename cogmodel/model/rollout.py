@@ -8,6 +8,18 @@ the settled symbolic state, and they reach the target), the fall is *recoverable
 on from the settled scene and later configurations are checked as usual. Otherwise the plan is
 discarded, and the reason is recorded.
 
+Probabilistic physics (a :class:`~cogmodel.physics.Perception` in the physics part): each
+configuration gets P(stable) under perceptual noise. It is judged to fall when P(stable) is
+below the perception's ``reject_below`` (0.5), which at zero noise is exactly the deterministic
+verdict. A judged fall goes on as above, from the settled scene of the *unperturbed* simulation
+(recoverable, or the plan is discarded); if the unperturbed configuration stands, there is no
+settled scene to go on from and the plan is discarded (it relies on a configuration judged
+more likely to fall than not). A configuration judged to stand goes on from its planned state
+even if the unperturbed simulation falls. Falls become expected costs:
+:attr:`PlanOutcome.expected_falls` is the sum of 1 - P(stable) over the configurations, which
+``FullCost`` charges its ``fall`` weight per unit; the plan's ``p_stable`` is the product of the
+configurations' P(stable) (independent noise per configuration).
+
 Plans of one problem share prefixes, so one :class:`Rollouts` per problem memoises geometric
 steps and physics checks per node of the plans' prefix tree, in memory and in the disk cache:
 each distinct segment and configuration is computed once for all plans, plan sets and variants.
@@ -15,7 +27,6 @@ each distinct segment and configuration is computed once for all plans, plan set
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
@@ -31,7 +42,7 @@ from cogmodel.geometry.motion import (
 )
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
-from cogmodel.physics import StabilityResult
+from cogmodel.physics import PerceivedStability, StabilityResult, displaced
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
@@ -75,38 +86,27 @@ def rest_of_plan_fails(
     return None if is_goal(state) else "the plan ends short of the target"
 
 
-def displaced(before: Scene, after: Scene, held: frozenset[str]) -> tuple[str, ...]:
-    """The free blocks that moved beyond the scene's tolerances (position, angle)."""
-    tol = before.tolerances
-    out = []
-    for b in before.blocks:
-        if b.name in held:
-            continue
-        a = after.block(b.name).pose
-        moved = math.hypot(a.x - b.pose.x, a.z - b.pose.z) > tol.position
-        if moved or abs(a.angle - b.pose.angle) > tol.angle:
-            out.append(b.name)
-    return tuple(out)
-
-
 @dataclass(frozen=True)
 class Check:
     """A configuration's physics check, as the rollout reads it.
 
-    The configuration *fell* if the verdict is unstable, or if a free block ended the check away
-    from its pose (``moved``): the energy statistic forgives a slow slide or a short tip into a
-    neighbour, but the configuration the rest of the plan builds on is gone all the same (problem
-    7: a block fixed leaning on air tips 13 degrees onto its neighbour, under the threshold).
-    ``state`` is where the plan goes on from: the settled scene if it fell.
+    Deterministic physics: the configuration *fell* if the verdict is unstable, or if a free
+    block ended the check away from its pose (``moved``): the energy statistic forgives a slow
+    slide or a short tip into a neighbour, but the configuration the rest of the plan builds on
+    is gone all the same (problem 7: a block fixed leaning on air tips 13 degrees onto its
+    neighbour, under the threshold). With a perception, it fell if P(stable) is below the
+    perception's ``reject_below`` (``perceived``); the unperturbed check is then run for the
+    settled scene. ``state`` is where the plan goes on from: the settled scene if it fell.
+    ``stood``: it was judged to fall, yet the configuration as encoded stands, so there is no
+    settled scene to go on from.
     """
 
-    verdict: StabilityResult
-    moved: tuple[str, ...]
+    fell: bool
     state: MotionState
-
-    @property
-    def fell(self) -> bool:
-        return not self.verdict.stable or bool(self.moved)
+    verdict: StabilityResult | None = None
+    moved: tuple[str, ...] = ()
+    perceived: PerceivedStability | None = None
+    stood: bool = False
 
 
 #: A node of the prefix tree of plans: (lineage, prefix). ``prefix`` is the moves of timestamps
@@ -161,30 +161,48 @@ class Rollouts:
             return PlanOutcome(plan, label, survived=True)
         state = initial_state(self.problem)
         falls: list[int] = []
+        perceived: list[PerceivedStability] = []
         effort = 0.0
         lineage: Physics | None = None
         prefix: tuple[tuple[Move, ...], ...] = ()
+
+        def outcome(survived: bool, reason: str | None = None, failure=None) -> PlanOutcome:
+            return PlanOutcome(
+                plan,
+                label,
+                survived,
+                tuple(falls),
+                effort if survived else None,
+                reason,
+                failure,
+                perceived=tuple(perceived) if physics.perception is not None else None,
+            )
+
         for t in range(1, plan.makespan + 1):
             prefix += (plan.at(t),)
             node = (lineage, prefix)
             step = self._advance(body, node, state)
             if not step.feasible:
-                reason = f"t={t}: {step.reason}"
-                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "geometry")
+                return outcome(False, f"t={t}: {step.reason}", "geometry")
             effort += step.effort
             state = step.state
             if physics.engine is None:
                 continue
             check = self._check(body, physics, node, state)
+            if check.perceived is not None:
+                perceived.append(check.perceived)
             if not check.fell:
                 continue
+            if check.stood:
+                p = check.perceived.p_stable if check.perceived else 0.0
+                reason = f"t={t}: P(stable) = {p:.2f}, judged to fall (as encoded it stands)"
+                return outcome(False, reason, "fall")
             failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, w)
             if failure is not None:
-                reason = f"t={t}: fell, {failure}"
-                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "fall")
+                return outcome(False, f"t={t}: fell, {failure}", "fall")
             falls.append(t)
             state, lineage = check.state, physics
-        return PlanOutcome(plan, label, True, tuple(falls), effort)
+        return outcome(True)
 
     def _key(self, kind: str, *parts: object) -> str:
         return content_key(kind, (self._base, *parts))
@@ -205,11 +223,17 @@ class Rollouts:
         if (body, physics, node) not in self._checks:
 
             def run() -> Check:
+                perceived = None
+                if physics.perception is not None:
+                    perceived = physics.perceive(state.scene, state.held)
+                    if perceived.p_stable >= physics.perception.reject_below:
+                        return Check(False, state, perceived=perceived)
                 verdict = physics.check(state.scene, state.held)
-                moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
+                settled = verdict.final_scene(state.scene)
+                moved = displaced(state.scene, settled, state.held)
                 if verdict.stable and not moved:
-                    return Check(verdict, moved, state)
-                return Check(verdict, moved, with_scene(state, verdict.final_scene(state.scene)))
+                    return Check(perceived is not None, state, verdict, moved, perceived, True)
+                return Check(True, with_scene(state, settled), verdict, moved, perceived)
 
             self._checks[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("stability", body.robot, body.geometry, node, physics), run

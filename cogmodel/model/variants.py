@@ -15,7 +15,7 @@ from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
 from cogmodel.model.parameters import Parameter, parameters_of, qualified_values, set_values
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
-from cogmodel.physics import DART, PYMUNK, Engine
+from cogmodel.physics import DART, PYMUNK, Engine, Perception
 
 
 def describe_part(part: object) -> str:
@@ -93,6 +93,10 @@ FULL_EFFICIENT_PYMUNK = _v("full-efficient-pymunk", "efficient", PYMUNK, FullCos
 EFFORT = _v("effort", "all", DART, Effort())
 EFFORT_EFFICIENT = _v("effort-efficient", "efficient", DART, Effort())
 FULL_EFFICIENT_MEAN = FULL_EFFICIENT.swap("full-efficient-mean", choice=MeanRule())
+FULL_NOISY = FULL.swap("full-noisy", physics=Physics(DART, perception=Perception()))
+FULL_EFFICIENT_NOISY = FULL_EFFICIENT.swap(
+    "full-efficient-noisy", physics=Physics(DART, perception=Perception())
+)
 
 #: The named variants: the paper's four lesion models first, then the ablations.
 PRESETS: dict[str, Variant] = {
@@ -107,6 +111,8 @@ PRESETS: dict[str, Variant] = {
         EFFORT,
         EFFORT_EFFICIENT,
         FULL_EFFICIENT_MEAN,
+        FULL_NOISY,
+        FULL_EFFICIENT_NOISY,
     )
 }
 #: The paper's four models (Figure 3).

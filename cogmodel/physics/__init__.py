@@ -24,8 +24,9 @@ rest of the second, would stay far under the threshold. ``settle=True`` runs an 
 on until it is still, for the poses the blocks fall into.
 """
 
-from cogmodel.physics.check import check_stability
+from cogmodel.physics.check import check_stability, displaced
 from cogmodel.physics.engines import DART, ENGINES, PYMUNK, Dart, Engine, Pymunk
+from cogmodel.physics.perception import PerceivedStability, Perception, perceived_stability
 from cogmodel.physics.result import SimulationError, StabilityResult, StabilitySettings
 
 __all__ = [
@@ -34,9 +35,13 @@ __all__ = [
     "PYMUNK",
     "Dart",
     "Engine",
+    "PerceivedStability",
+    "Perception",
     "Pymunk",
     "SimulationError",
     "StabilityResult",
     "StabilitySettings",
     "check_stability",
+    "displaced",
+    "perceived_stability",
 ]

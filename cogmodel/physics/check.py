@@ -38,3 +38,17 @@ def check_stability(
         poses = tuple((b.name, b.pose) for b in scene.blocks)
         return StabilityResult(True, 0.0, poses, engine.name, stopped_early=True)
     return run(engine.simulation(scene, held, settings), settings, engine.name, settle)
+
+
+def displaced(before: Scene, after: Scene, held: frozenset[str]) -> tuple[str, ...]:
+    """The free blocks that moved beyond the scene's tolerances (position, angle)."""
+    tol = before.tolerances
+    out = []
+    for b in before.blocks:
+        if b.name in held:
+            continue
+        a = after.block(b.name).pose
+        moved = math.hypot(a.x - b.pose.x, a.z - b.pose.z) > tol.position
+        if moved or abs(a.angle - b.pose.angle) > tol.angle:
+            out.append(b.name)
+    return tuple(out)

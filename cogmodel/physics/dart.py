@@ -15,9 +15,9 @@ taking the smaller, so every contact gets exactly that value; measured: a block 
 stops after v^2 / (2 mu g)). Time step 3 ms (1 ms in the reference settings): verdicts and the
 statistic of falls match the 1 ms reference; at 4-5 ms settled blocks sink ~1 mm into the table.
 
-Speed: a world is built once per block signature (sizes, masses, friction) and reused: a check
-only writes positions, zeroes velocities, sets which skeletons are immobile (held) and resets the
-clock. Reuse does not change results (tested against a fresh world).
+Speed: a world is built once per block signature (sizes, masses) and reused: a check only
+writes positions and (if it changed) friction, zeroes velocities, sets which skeletons are
+immobile (held) and resets the clock. Reuse does not change results (tested against a fresh world).
 """
 
 from __future__ import annotations
@@ -36,7 +36,7 @@ GRAVITY = 9.81
 #: The table: a static box whose top face is z = 0, much larger than anything placed on it.
 _TABLE_SIZE = (4.0, 2.0, 0.2)
 
-_Signature = tuple[str, float, tuple[tuple[tuple[float, float, float], float], ...]]
+_Signature = tuple[str, tuple[tuple[tuple[float, float, float], float], ...]]
 _DETECTORS = {
     "dart": dart.simulation.CollisionDetectorType.DART,
     "fcl": dart.simulation.CollisionDetectorType.FCL,
@@ -55,7 +55,7 @@ def _isometry(pose: Pose) -> dart.math.Isometry3:
 
 def _box_skeleton(
     name: str, extents: tuple[float, float, float], mass: float, friction: float, free: bool
-) -> tuple[dart.dynamics.Skeleton, dart.dynamics.Joint]:
+) -> tuple[dart.dynamics.Skeleton, dart.dynamics.Joint, dart.dynamics.DynamicsAspect]:
     skeleton = dart.dynamics.Skeleton(name)
     joint, body = (
         skeleton.createFreeJointAndBodyNodePair()
@@ -72,26 +72,32 @@ def _box_skeleton(
     inertia.setMass(mass)
     inertia.setMoment(shape.computeInertia(mass))
     body.setInertia(inertia)
-    return skeleton, joint
+    return skeleton, joint, dynamics
 
 
 class DartWorld:
     """A DART world holding a table and one free box per block of a signature."""
 
     def __init__(self, signature: _Signature) -> None:
-        detector, friction, blocks = signature
+        detector, blocks = signature
+        friction = 0.5  # set per scene in load()
         self.world = dart.simulation.World()
         self.world.setGravity(np.array([0.0, 0.0, -GRAVITY]))
         self.world.setCollisionDetector(_DETECTORS[detector])
-        table, table_joint = _box_skeleton("table", _TABLE_SIZE, 1.0, friction, free=False)
+        table, table_joint, table_dynamics = _box_skeleton(
+            "table", _TABLE_SIZE, 1.0, friction, free=False
+        )
+        self.friction = friction
+        self.dynamics = [table_dynamics]
         table_joint.setTransformFromParentBodyNode(_isometry(Pose(0.0, -_TABLE_SIZE[2] / 2, 0.0)))
         self.world.addSkeleton(table)
         self.skeletons: list[dart.dynamics.Skeleton] = []
         self.joints: list[dart.dynamics.Joint] = []
         for i, ((height, width, depth), mass) in enumerate(blocks):
-            skeleton, joint = _box_skeleton(
+            skeleton, joint, dynamics = _box_skeleton(
                 f"block{i}", (width, depth, height), mass, friction, free=True
             )
+            self.dynamics.append(dynamics)
             self.world.addSkeleton(skeleton)
             self.skeletons.append(skeleton)
             self.joints.append(joint)
@@ -103,6 +109,10 @@ class DartWorld:
     def load(self, scene: Scene, held: frozenset[str], time_step: float) -> None:
         """Put the scene's blocks at their poses, at rest; held blocks become immobile."""
         self.world.reset()
+        if scene.table.friction != self.friction:
+            for dynamics in self.dynamics:
+                dynamics.setFrictionCoeff(scene.table.friction)
+            self.friction = scene.table.friction
         self.world.setTimeStep(time_step)
         self.time_step = time_step
         self.names = scene.names
@@ -139,8 +149,9 @@ class DartWorld:
 
 
 def signature(scene: Scene, detector: str) -> _Signature:
-    """What a reusable world depends on: detector, friction, each block's size and mass in order."""
-    return detector, scene.table.friction, tuple((b.size, b.mass) for b in scene.blocks)
+    """What a reusable world depends on: detector, each block's size and mass in order (friction
+    is written into the world's shapes at each load, so perceptual samples share one world)."""
+    return detector, tuple((b.size, b.mass) for b in scene.blocks)
 
 
 @lru_cache(maxsize=16)

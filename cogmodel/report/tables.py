@@ -31,6 +31,8 @@ SOLUTION_COLUMNS = (
     "stable",
     "recoverable_falls",
     "fall_times",
+    "p_stable",
+    "p_stable_se",
     "reason",
     "mirrored",
     "plan",
@@ -43,7 +45,9 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
 
     ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
     ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
-    geometrically infeasible).
+    geometrically infeasible). ``p_stable`` (variants with a perception only) is the product of
+    the P(stable) of the configurations the plan went through (up to the one that discarded it),
+    ``p_stable_se`` its Monte-Carlo standard error.
     """
     rows: list[dict[str, object]] = []
     f_cost = FullCost()
@@ -64,6 +68,8 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
                         "stable": "" if v.physics.engine is None else o.survived,
                         "recoverable_falls": o.recoverable_falls,
                         "fall_times": " ".join(map(str, o.falls)),
+                        "p_stable": "" if o.p_stable is None else f"{o.p_stable:.4g}",
+                        "p_stable_se": "" if o.p_stable_se is None else f"{o.p_stable_se:.3g}",
                         "reason": o.reason or "",
                         "mirrored": o.mirrored,
                         "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
