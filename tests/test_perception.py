@@ -1,0 +1,156 @@
+"""Probabilistic physics: P(stable) under perceptual noise, and how plans read it."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from cogmodel.cache import Cache
+from cogmodel.errors import CogmodelError
+from cogmodel.model.costs import FullCost
+from cogmodel.model.outcome import PlanOutcome
+from cogmodel.model.parameters import set_values
+from cogmodel.model.parts import Execution, Physics
+from cogmodel.model.rollout import Rollouts
+from cogmodel.physics import (
+    DART,
+    PerceivedStability,
+    Perception,
+    StabilitySettings,
+    check_stability,
+    displaced,
+    perceived_stability,
+)
+from cogmodel.physics.perception import perturbed, wilson_interval
+from cogmodel.physics.probes import LEANING, UPRIGHT, scene, tilted_pose
+from cogmodel.scene import load_problems
+from cogmodel.scene.planar import contact
+from cogmodel.variants import FULL, PRESETS
+
+CONFIGURATIONS = load_problems().configurations
+ZERO = Perception(position_sd=0.0, angle_sd=0.0, friction_sd=0.0)
+TINY = Perception(position_sd=1e-9, angle_sd=1e-9, friction_sd=1e-9)
+
+
+def deterministic_stands(s) -> bool:
+    """The rollout's deterministic rule: a stable verdict, and nothing displaced at rest."""
+    r = check_stability(s, engine=DART, settle=True)
+    return r.stable and not displaced(s, r.final_scene(s), frozenset())
+
+
+@pytest.fixture(scope="module")
+def deterministic() -> list[bool]:
+    return [deterministic_stands(s) for s in CONFIGURATIONS]
+
+
+def test_zero_noise_reproduces_every_deterministic_verdict(deterministic) -> None:
+    for s, stands in zip(CONFIGURATIONS, deterministic, strict=True):
+        p = perceived_stability(s, ZERO, engine=DART)
+        assert (p.n, p.p_stable) == (1, float(stands)), s.id
+
+
+def test_tiny_noise_through_the_sampling_path_gives_the_same_verdicts(deterministic) -> None:
+    for s, stands in zip(CONFIGURATIONS, deterministic, strict=True):
+        p = perceived_stability(s, TINY, engine=DART)
+        assert (p.p_stable >= 0.5) == stands, s.id
+        assert p.n == 4  # all agree: the Wilson bound decides after n > z^2 = 3.84 samples
+
+
+def test_sequential_test_stops_once_the_verdict_is_certain() -> None:
+    stable = perceived_stability(UPRIGHT, Perception(), engine=DART)
+    falls = perceived_stability(scene(tilted_pose(0.6)), Perception(), engine=DART)
+    assert (stable.n, stable.p_stable) == (4, 1.0)
+    assert (falls.n, falls.p_stable) == (4, 0.0)
+    # A configuration near P = 0.5 (33's counterweight under the default noise) draws more.
+    edge = perceived_stability(CONFIGURATIONS[33], Perception(), engine=DART)
+    assert 4 < edge.n <= Perception().samples
+
+
+def test_wilson_interval() -> None:
+    low, high = wilson_interval(4, 4, 0.95)
+    assert low == pytest.approx(4 / (4 + 1.959964**2), rel=1e-6) and high == pytest.approx(1.0)
+    low, high = wilson_interval(5, 10, 0.95)
+    assert low < 0.5 < high and low + high == pytest.approx(1.0)
+
+
+def test_samples_do_not_depend_on_order_and_follow_the_seed() -> None:
+    a, b = CONFIGURATIONS[4], CONFIGURATIONS[33]
+    first = [perceived_stability(s, Perception(), engine=DART) for s in (a, b)]
+    second = [perceived_stability(s, Perception(), engine=DART) for s in (b, a)][::-1]
+    assert first == second
+    rng = np.random.default_rng
+    s1 = perturbed(a, frozenset(), rng(1), Perception())
+    assert s1 == perturbed(a, frozenset(), rng(1), Perception())
+    assert s1 != perturbed(a, frozenset(), rng(2), Perception())
+
+
+def test_a_perceived_scene_keeps_its_contacts_and_held_blocks() -> None:
+    noisy = Perception(position_sd=0.01, angle_sd=math.radians(5))
+    for seed in range(20):
+        s = perturbed(LEANING, frozenset(), np.random.default_rng(seed), noisy)
+        a, b = s.block("A"), s.block("B")
+        assert abs(contact(b.corners(), a.corners()).gap) < 1e-5  # 3 passes: within 10 um
+        assert min(a.corners()[:, 1].min(), b.corners()[:, 1].min()) == pytest.approx(0, abs=1e-5)
+        assert s.table.friction != LEANING.table.friction
+        held = perturbed(LEANING, frozenset("A"), np.random.default_rng(seed), noisy)
+        assert held.block("A") == LEANING.block("A")
+
+
+def test_perception_declares_bounded_parameters() -> None:
+    names = [p.name for p in Perception.parameters]
+    assert names == ["position_sd", "angle_sd", "friction_sd"]
+    assert set_values(Perception(), {"position_sd": 0.002}).position_sd == 0.002
+    with pytest.raises(CogmodelError, match="outside its bounds"):
+        set_values(Perception(), {"position_sd": 0.5})
+    with pytest.raises(ValueError, match="angle_sd"):
+        Perception(angle_sd=-1.0)
+
+
+def test_friction_is_written_into_a_reused_world() -> None:
+    verdicts = []
+    for friction in (0.05, 0.9, 0.5):
+        s = replace(LEANING, table=replace(LEANING.table, friction=friction))
+        reused = check_stability(s, engine=DART)
+        fresh = check_stability(s, engine=DART, settings=StabilitySettings(reuse_worlds=False))
+        assert reused == fresh
+        verdicts.append(reused.stable)
+    assert verdicts == [False, True, True]  # on ice the leaning block slides down
+
+
+def test_plan_p_stable_is_the_product_and_falls_are_expected_costs() -> None:
+    plan = next(iter(FULL.plan_set.solve(load_problems().problem(4)).plans))
+    parts = (PerceivedStability(10, 9), PerceivedStability(20, 10))
+    out = PlanOutcome(plan, "dart", True, perceived=parts)
+    assert out.p_stable == pytest.approx(0.45)
+    se = math.hypot(math.sqrt(0.09 / 10) * 0.5, math.sqrt(0.25 / 20) * 0.9)
+    assert out.p_stable_se == pytest.approx(se)
+    assert out.expected_falls == pytest.approx(0.1 + 0.5)
+    cost = FullCost()(out) - FullCost()(replace(out, perceived=None))
+    assert cost == pytest.approx(0.5 * 0.6)
+    assert PlanOutcome(plan, "dart", True).p_stable is None
+
+
+def test_noisy_presets() -> None:
+    for name, base in (("full-noisy", "full"), ("full-efficient-noisy", "full-efficient")):
+        v = PRESETS[name]
+        assert v.physics.perception == Perception()
+        assert v.swap(base, physics=PRESETS[base].physics) == PRESETS[base]
+
+
+@pytest.mark.slow
+def test_zero_noise_reproduces_every_plan_outcome(tmp_path) -> None:
+    problems = load_problems()
+    zero = Execution(Physics(DART, perception=ZERO), FULL.body)
+    for i in (2, 4, 5, 8):
+        problem = problems.problem(i)
+        rollouts = Rollouts(problem, Cache(tmp_path))
+        for plan in FULL.plan_set.solve(problem).plans:
+            det = rollouts.outcome(plan, FULL.plan_set, FULL.execution)
+            noisy = rollouts.outcome(plan, FULL.plan_set, zero)
+            assert replace(noisy, perceived=None) == det, (i, plan)
+            fell = bool(det.falls) or det.failure == "fall"
+            assert noisy.p_stable == (0.0 if fell else 1.0), (i, plan)
+            assert noisy.expected_falls == det.recoverable_falls
