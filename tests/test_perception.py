@@ -154,3 +154,11 @@ def test_zero_noise_reproduces_every_plan_outcome(tmp_path) -> None:
             fell = bool(det.falls) or det.failure == "fall"
             assert noisy.p_stable == (0.0 if fell else 1.0), (i, plan)
             assert noisy.expected_falls == det.recoverable_falls
+
+
+def test_resting_energies_print_as_a_floor() -> None:
+    from cogmodel.commands.stability import verdict_text
+
+    assert verdict_text({"stable": True, "energy": 2.95e-9}) == "stable < 1e-6 J"
+    assert verdict_text({"stable": True, "energy": 1.88e-9}) == "stable < 1e-6 J"
+    assert verdict_text({"stable": False, "energy": 0.1042}) == "UNSTABLE 1.04e-01 J"

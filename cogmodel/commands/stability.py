@@ -14,7 +14,7 @@ from pathlib import Path
 
 from cogmodel.commands import add_problems_option
 from cogmodel.fileio import atomic_write, display_path
-from cogmodel.physics import ENGINES, Engine, check_stability
+from cogmodel.physics import ENERGY_FLOOR, ENGINES, Engine, check_stability
 from cogmodel.scene import Scene, load_problems
 
 
@@ -51,7 +51,8 @@ def verdict_text(v: dict) -> str:
     """One engine's verdict for a table cell."""
     if "error" in v:
         return f"ERROR {v['error']}"
-    return f"{'stable' if v['stable'] else 'UNSTABLE'} {v['energy']:.2e} J"
+    energy = "< 1e-6 J" if v["energy"] < ENERGY_FLOOR else f"{v['energy']:.2e} J"
+    return f"{'stable' if v['stable'] else 'UNSTABLE'} {energy}"
 
 
 def markdown(entries: list[dict], engines: tuple[str, ...], source: str) -> str:
@@ -62,6 +63,7 @@ def markdown(entries: list[dict], engines: tuple[str, ...], source: str) -> str:
         f"Problem file `{source}`. The statistic is the blocks' kinetic energy summed at 1 kHz",
         "from 0.1 s to 1 s of simulation (J); a configuration is stable below 0.1 J",
         "(see `cogmodel/physics/__init__.py`). Checks stop once the verdict is certain.",
+        "Readings below 1e-6 J (resting scenes: solver noise) are printed as < 1e-6 J.",
         "",
         "| configuration | " + " | ".join(engines) + " |",
         "|---|" + "---|" * len(engines),

@@ -13,7 +13,9 @@ scenes read below 1e-6 J, a single block tipping over from the table ~0.7 J, one
 block or a tower 1.7-8 J: the threshold 0.1 J is 1e5 times a resting scene's reading and at
 least 6 times below a fall's.
 Threshold, duration, burn-in and sampling rate are :class:`StabilitySettings` fields with these
-defaults.
+defaults. Below :data:`ENERGY_FLOOR` (1e-6 J) a reading is DART's contact noise, whose last
+digits differ from run to run (configuration 33 read 1.88e-9 J in one run, 2.95e-9 J in
+another), so reports print such readings as "< 1e-6 J".
 
 A check stops early once its verdict is certain: the sum has passed the threshold (it only
 grows), or the blocks have been still over a 50 ms window ending at or after the burn-in (the
@@ -27,10 +29,16 @@ on until it is still, for the poses the blocks fall into.
 from cogmodel.physics.check import check_stability, displaced
 from cogmodel.physics.engines import DART, ENGINES, PYMUNK, Dart, Engine, Pymunk
 from cogmodel.physics.perception import PerceivedStability, Perception, perceived_stability
-from cogmodel.physics.result import SimulationError, StabilityResult, StabilitySettings
+from cogmodel.physics.result import (
+    ENERGY_FLOOR,
+    SimulationError,
+    StabilityResult,
+    StabilitySettings,
+)
 
 __all__ = [
     "DART",
+    "ENERGY_FLOOR",
     "ENGINES",
     "PYMUNK",
     "Dart",

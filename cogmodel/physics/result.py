@@ -6,6 +6,10 @@ from dataclasses import dataclass, replace
 
 from cogmodel.scene import Pose, Scene
 
+#: Readings below this (J) are a resting scene's solver noise (see :mod:`cogmodel.physics`);
+#: reports print them as "< 1e-6 J".
+ENERGY_FLOOR = 1e-6
+
 
 class SimulationError(RuntimeError):
     """An engine produced non-finite motion: a failure to report for that scene, not a verdict."""
