@@ -8,6 +8,19 @@ the settled symbolic state, and they reach the target), the fall is *recoverable
 on from the settled scene and later configurations are checked as usual. Otherwise the plan is
 discarded, and the reason is recorded.
 
+Probabilistic physics (a :class:`~cogmodel.physics.Perception` in the physics part): each
+configuration also gets P(stable) under perceptual noise, the agent's uncertainty about it. What
+*happens* stays the unperturbed simulation's: the blocks obey physics as they stand, so whether
+a configuration falls, whether the plan recovers and so which plans survive are decided as
+above, exactly as without a perception. The noise enters the plan's cost as risk:
+:attr:`PlanOutcome.expected_falls` is the sum of 1 - P(stable) over the configurations, which
+``FullCost`` charges its ``fall`` weight per unit (at zero noise P(stable) is 1 or 0 with the
+deterministic verdict, so the expected falls are the recoverable falls and nothing changes); the
+plan's ``p_stable`` is the product of the configurations' P(stable) (independent noise per
+configuration). (Dropping plans whose configurations are judged unlikely to stand would drop
+configurations that do stand, among them the targets of problems 7, 14 and 17 that the
+participants built.)
+
 Plans of one problem share prefixes, so one :class:`Rollouts` per problem memoises geometric
 steps and physics checks per node of the plans' prefix tree, in memory and in the disk cache:
 each distinct segment and configuration is computed once for all plans, plan sets and variants.
@@ -15,7 +28,6 @@ each distinct segment and configuration is computed once for all plans, plan set
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, replace
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
@@ -31,7 +43,7 @@ from cogmodel.geometry.motion import (
 )
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
-from cogmodel.physics import StabilityResult
+from cogmodel.physics import PerceivedStability, StabilityResult, displaced
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
@@ -75,38 +87,24 @@ def rest_of_plan_fails(
     return None if is_goal(state) else "the plan ends short of the target"
 
 
-def displaced(before: Scene, after: Scene, held: frozenset[str]) -> tuple[str, ...]:
-    """The free blocks that moved beyond the scene's tolerances (position, angle)."""
-    tol = before.tolerances
-    out = []
-    for b in before.blocks:
-        if b.name in held:
-            continue
-        a = after.block(b.name).pose
-        moved = math.hypot(a.x - b.pose.x, a.z - b.pose.z) > tol.position
-        if moved or abs(a.angle - b.pose.angle) > tol.angle:
-            out.append(b.name)
-    return tuple(out)
-
-
 @dataclass(frozen=True)
 class Check:
     """A configuration's physics check, as the rollout reads it.
 
-    The configuration *fell* if the verdict is unstable, or if a free block ended the check away
-    from its pose (``moved``): the energy statistic forgives a slow slide or a short tip into a
-    neighbour, but the configuration the rest of the plan builds on is gone all the same (problem
-    7: a block fixed leaning on air tips 13 degrees onto its neighbour, under the threshold).
-    ``state`` is where the plan goes on from: the settled scene if it fell.
+    Deterministic physics: the configuration *fell* if the verdict is unstable, or if a free
+    block ended the check away from its pose (``moved``): the energy statistic forgives a slow
+    slide or a short tip into a neighbour, but the configuration the rest of the plan builds on
+    is gone all the same (problem 7: a block fixed leaning on air tips 13 degrees onto its
+    neighbour, under the threshold). ``perceived``: P(stable) under the physics' perception, if
+    it has one (a cost, not a verdict). ``state`` is where the plan goes on from: the settled
+    scene if it fell.
     """
 
-    verdict: StabilityResult
-    moved: tuple[str, ...]
+    fell: bool
     state: MotionState
-
-    @property
-    def fell(self) -> bool:
-        return not self.verdict.stable or bool(self.moved)
+    verdict: StabilityResult | None = None
+    moved: tuple[str, ...] = ()
+    perceived: PerceivedStability | None = None
 
 
 #: A node of the prefix tree of plans: (lineage, prefix). ``prefix`` is the moves of timestamps
@@ -161,30 +159,44 @@ class Rollouts:
             return PlanOutcome(plan, label, survived=True)
         state = initial_state(self.problem)
         falls: list[int] = []
+        perceived: list[PerceivedStability] = []
         effort = 0.0
         lineage: Physics | None = None
         prefix: tuple[tuple[Move, ...], ...] = ()
+
+        def outcome(survived: bool, reason: str | None = None, failure=None) -> PlanOutcome:
+            return PlanOutcome(
+                plan,
+                label,
+                survived,
+                tuple(falls),
+                effort if survived else None,
+                reason,
+                failure,
+                perceived=tuple(perceived) if physics.perception is not None else None,
+            )
+
         for t in range(1, plan.makespan + 1):
             prefix += (plan.at(t),)
             node = (lineage, prefix)
             step = self._advance(body, node, state)
             if not step.feasible:
-                reason = f"t={t}: {step.reason}"
-                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "geometry")
+                return outcome(False, f"t={t}: {step.reason}", "geometry")
             effort += step.effort
             state = step.state
             if physics.engine is None:
                 continue
             check = self._check(body, physics, node, state)
+            if check.perceived is not None:
+                perceived.append(check.perceived)
             if not check.fell:
                 continue
             failure = rest_of_plan_fails(self.problem, check.state.scene, plan, t, w)
             if failure is not None:
-                reason = f"t={t}: fell, {failure}"
-                return PlanOutcome(plan, label, False, tuple(falls), None, reason, "fall")
+                return outcome(False, f"t={t}: fell, {failure}", "fall")
             falls.append(t)
             state, lineage = check.state, physics
-        return PlanOutcome(plan, label, True, tuple(falls), effort)
+        return outcome(True)
 
     def _key(self, kind: str, *parts: object) -> str:
         return content_key(kind, (self._base, *parts))
@@ -205,11 +217,15 @@ class Rollouts:
         if (body, physics, node) not in self._checks:
 
             def run() -> Check:
+                perceived = None
+                if physics.perception is not None:
+                    perceived = physics.perceive(state.scene, state.held)
                 verdict = physics.check(state.scene, state.held)
-                moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
+                settled = verdict.final_scene(state.scene)
+                moved = displaced(state.scene, settled, state.held)
                 if verdict.stable and not moved:
-                    return Check(verdict, moved, state)
-                return Check(verdict, moved, with_scene(state, verdict.final_scene(state.scene)))
+                    return Check(False, state, verdict, moved, perceived)
+                return Check(True, with_scene(state, settled), verdict, moved, perceived)
 
             self._checks[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("stability", body.robot, body.geometry, node, physics), run
