@@ -14,12 +14,19 @@ likelihoods finite when a prediction is 0 or 1. Both steps are public (:func:`de
 A rule's fields ``beta`` and ``lapse`` are its declared parameters (see
 :mod:`cogmodel.model.parameters`); ``beta`` is the temperature used when ``p_one`` gets no betas.
 The paper's formula has beta = 1.
+
+Many problems at once: :class:`VariantPredictions` pads every problem's one-hand and two-hand
+costs into two (n_problems, longest) arrays with masks (:class:`PaddedClasses`), so a rule can
+score all problems and betas in one array expression (:meth:`ClassRule.p_classes_padded`; the
+fitting calls ``p_one`` thousands of times). A rule that writes only ``p_classes`` is scored
+problem by problem, with the very same numbers.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 from typing import TYPE_CHECKING, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
@@ -136,6 +143,113 @@ def degenerate(solutions: SolutionCosts, n: int) -> np.ndarray | None:
     return None
 
 
+@dataclass(frozen=True, eq=False)
+class PaddedClasses:
+    """Some problems' one-hand and two-hand costs, each class padded to its longest.
+
+    ``one[i, :n]`` are the i-th problem's n one-hand costs in solution order (``two`` likewise);
+    padding entries hold +inf (a cost nobody would choose) and are False in the masks. Use the
+    masks, not the padding values, in arithmetic: beta 0 times inf is nan.
+    """
+
+    one: np.ndarray
+    one_mask: np.ndarray
+    two: np.ndarray
+    two_mask: np.ndarray
+
+    @classmethod
+    def of(cls, solutions: Sequence[SolutionCosts]) -> PaddedClasses:
+        split = [s.split() for s in solutions]
+        one, one_mask = _pad([o for o, _ in split])
+        two, two_mask = _pad([t for _, t in split])
+        return cls(one, one_mask, two, two_mask)
+
+
+def _pad(costs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray]:
+    """Costs of each problem as rows padded with +inf to the longest, and the mask of real ones."""
+    width = max((c.size for c in costs), default=0)
+    out = np.full((len(costs), width), np.inf)
+    mask = np.zeros((len(costs), width), dtype=bool)
+    for i, c in enumerate(costs):
+        out[i, : c.size] = c
+        mask[i, : c.size] = True
+    return out, mask
+
+
+#: Problems with at most this many solutions share the first band of :class:`ClassCosts`.
+BAND_MIN_WIDTH = 16
+#: What one more rule call per band costs, in padded entries x betas (measured: about 6000 on
+#: the paper's problems); it decides between one padding and bands (:meth:`ClassCosts.layout`).
+CALL_COST = 6000
+
+
+@dataclass(frozen=True, eq=False)
+class ClassCosts:
+    """A problem set's costs by class, ready to be scored all at once by a :class:`ClassRule`.
+
+    ``edge`` is P(one) (before the lapse) of every problem with an empty class
+    (:func:`degenerate`; NaN for the others). The others are padded twice, as pairs of (their
+    columns, :class:`PaddedClasses`): ``whole``, one padding to the longest classes, and
+    ``bands``, grouped by solution count so that padding stays below twice the real entries
+    (one problem with 180 solutions would otherwise pad all 34 to 180).
+    """
+
+    n_problems: int
+    edge: np.ndarray
+    whole: tuple[tuple[np.ndarray, PaddedClasses], ...]
+    bands: tuple[tuple[np.ndarray, PaddedClasses], ...]
+
+    @classmethod
+    def of(cls, solutions: Sequence[SolutionCosts]) -> ClassCosts:
+        edge = np.full(len(solutions), np.nan)
+        by_band: dict[int, list[int]] = {}
+        for j, s in enumerate(solutions):
+            p = degenerate(s, 1)
+            if p is not None:
+                edge[j] = p[0]
+                continue
+            width = max(len(s.cost), BAND_MIN_WIDTH)
+            by_band.setdefault(int(np.ceil(np.log2(width))), []).append(j)
+
+        def padded(cols: list[int]) -> tuple[np.ndarray, PaddedClasses]:
+            return np.array(cols, dtype=int), PaddedClasses.of([solutions[j] for j in cols])
+
+        both = sorted(j for cols in by_band.values() for j in cols)
+        whole = (padded(both),) if both else ()
+        bands = tuple(padded(cols) for _, cols in sorted(by_band.items()))
+        return cls(len(solutions), edge, whole, bands)
+
+    def layout(self, n_betas: int) -> tuple[tuple[np.ndarray, PaddedClasses], ...]:
+        """The cheaper padding for ``n_betas``: ``whole`` for a single beta (the optimisers'
+        calls, where each call's overhead dominates), ``bands`` for a grid of betas."""
+
+        def cost(layout: tuple[tuple[np.ndarray, PaddedClasses], ...]) -> int:
+            entries = sum(c.one.size + c.two.size for _, c in layout)
+            return len(layout) * CALL_COST + n_betas * entries
+
+        return min(self.whole, self.bands, key=cost)
+
+
+def padded_logsumexp(x: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """log sum exp of ``x`` over the masked entries of the last axis (-inf for an empty row).
+
+    The same steps as :func:`scipy.special.logsumexp`: the maxima are taken out of the sum and
+    counted, log(sum) = max + log(count) + log1p(rest / count), which keeps the result exact when
+    one term dominates.
+    """
+    x = np.where(mask, x, -np.inf)
+    top = x.max(axis=-1, keepdims=True)
+    top[~np.isfinite(top)] = 0.0
+    is_top = x == top
+    count = is_top.sum(axis=-1, keepdims=True)
+    np.copyto(x, -np.inf, where=is_top)
+    x -= top
+    rest = np.exp(x, out=x).sum(axis=-1, keepdims=True)
+    with np.errstate(divide="ignore"):
+        out = np.log1p(rest / np.maximum(count, 1)) + np.log(count) + top
+    return out[..., 0]
+
+
 def mix_lapse(p: np.ndarray, lapse: float) -> np.ndarray:
     """The lapse mix: (1 - lapse) p + lapse / 2 (p itself, untouched, when lapse is 0)."""
     return (1.0 - lapse) * p + lapse / 2.0 if lapse else p
@@ -172,6 +286,30 @@ class ClassRule:
         """P(one hand) per beta from the one-hand and two-hand costs (both non-empty)."""
         raise NotImplementedError
 
+    def p_classes_padded(
+        self,
+        one: np.ndarray,
+        one_mask: np.ndarray,
+        two: np.ndarray,
+        two_mask: np.ndarray,
+        betas: np.ndarray,
+    ) -> np.ndarray:
+        """P(one hand), shape (n_betas, n_problems), of padded problems (see
+        :class:`PaddedClasses`; every row has both classes). This default calls
+        :meth:`p_classes` per problem; a rule overrides it to score all problems at once."""
+        out = np.empty((betas.size, one.shape[0]))
+        for j in range(one.shape[0]):
+            out[:, j] = self.p_classes(one[j, one_mask[j]], two[j, two_mask[j]], betas)
+        return out
+
+    def p_problems(self, costs: ClassCosts, betas: np.ndarray) -> np.ndarray:
+        """P(one hand), shape (n_betas, n_problems), of a whole problem set: the edge cases,
+        :meth:`p_classes_padded` per band of the others, then the lapse (as :meth:`p_one`)."""
+        p = np.broadcast_to(costs.edge, (betas.size, costs.n_problems)).copy()
+        for cols, c in costs.layout(betas.size):
+            p[:, cols] = self.p_classes_padded(c.one, c.one_mask, c.two, c.two_mask, betas)
+        return mix_lapse(p, self.lapse)
+
 
 @dataclass(frozen=True)
 class SumRule(ClassRule):
@@ -186,6 +324,19 @@ class SumRule(ClassRule):
         # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
         return expit(log_one - log_two)
 
+    def p_classes_padded(
+        self,
+        one: np.ndarray,
+        one_mask: np.ndarray,
+        two: np.ndarray,
+        two_mask: np.ndarray,
+        betas: np.ndarray,
+    ) -> np.ndarray:
+        b = -betas[:, None, None]
+        log_one = padded_logsumexp(b * np.where(one_mask, one, 0.0), one_mask)
+        log_two = padded_logsumexp(b * np.where(two_mask, two, 0.0), two_mask)
+        return expit(log_one - log_two)
+
 
 @dataclass(frozen=True)
 class MeanRule(ClassRule):
@@ -197,6 +348,18 @@ class MeanRule(ClassRule):
 
     def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
         return expit(betas * (two.mean() - one.mean()))
+
+    def p_classes_padded(
+        self,
+        one: np.ndarray,
+        one_mask: np.ndarray,
+        two: np.ndarray,
+        two_mask: np.ndarray,
+        betas: np.ndarray,
+    ) -> np.ndarray:
+        mean_one = np.where(one_mask, one, 0.0).sum(axis=1) / one_mask.sum(axis=1)
+        mean_two = np.where(two_mask, two, 0.0).sum(axis=1) / two_mask.sum(axis=1)
+        return expit(betas[:, None] * (mean_two - mean_one)[None, :])
 
 
 @dataclass(frozen=True)
@@ -227,19 +390,33 @@ class VariantPredictions:
         ):
             raise ValueError(f"variant {self.variant}: alive outcomes do not match the solutions")
 
+    @cached_property
+    def classes(self) -> ClassCosts:
+        """The solutions' costs padded by class, for a :class:`ClassRule` to score at once."""
+        return ClassCosts.of(self.solutions)
+
     def p_one(self, betas: np.ndarray | float | None = None) -> np.ndarray:
         """P(one hand), shape (n_betas, n_problems); no betas: the rule's own beta."""
         b = normalise_betas(self.rule.beta if betas is None else betas)
+        if isinstance(self.rule, ClassRule):
+            return self.rule.p_problems(self.classes, b)
         out = np.empty((b.size, len(self.problems)))
         for j, sol in enumerate(self.solutions):
             out[:, j] = self.rule.p_one(sol, b)
         return out
 
+    def _same_solutions(self, other: VariantPredictions) -> VariantPredictions:
+        """``other`` (with these very solutions) sharing the padded costs instead of re-padding:
+        the fitting re-creates predictions with another lapse in every likelihood call."""
+        if "classes" in self.__dict__ and other.solutions is self.solutions:
+            other.__dict__["classes"] = self.__dict__["classes"]
+        return other
+
     def with_lapse(self, lapse: float) -> VariantPredictions:
         """The same solutions under the same rule with another lapse rate."""
         rule = replace(self.rule, lapse=lapse)
         model = None if self.model is None else replace(self.model, choice=rule)
-        return replace(self, rule=rule, model=model)
+        return self._same_solutions(replace(self, rule=rule, model=model))
 
     def parameters(self) -> dict[str, Parameter]:
         """Declared parameters by qualified name: the model's, and the choice rule's of ``rule``."""
@@ -286,7 +463,7 @@ class VariantPredictions:
             )
         if model is not None:
             model = replace(model, choice=rule)
-        return replace(self, solutions=solutions, rule=rule, model=model)
+        return self._same_solutions(replace(self, solutions=solutions, rule=rule, model=model))
 
     @property
     def unsolved(self) -> tuple[int, ...]:
