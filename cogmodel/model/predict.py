@@ -20,10 +20,11 @@ import joblib
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
+from cogmodel.geometry.motion import Motion
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Execution, PlanSet
-from cogmodel.model.rollout import Rollouts
+from cogmodel.model.rollout import Rollouts, executed_motion
 from cogmodel.model.variants import Variant
 from cogmodel.scene import Problem
 from cogmodel.symbolic.search import SearchStats, SolutionSet
@@ -40,8 +41,9 @@ def _solutions_key(problem: Problem, plan_set: PlanSet) -> str:
     )
 
 
-def _outcomes_key(problem: Problem, plan_set: PlanSet, execution: Execution) -> str:
-    code = code_fingerprint(
+def _rollout_code() -> str:
+    """The fingerprint of the code behind a plan's outcome and its motion."""
+    return code_fingerprint(
         "cogmodel.scene",
         "cogmodel.symbolic",
         "cogmodel.geometry",
@@ -50,7 +52,10 @@ def _outcomes_key(problem: Problem, plan_set: PlanSet, execution: Execution) -> 
         "cogmodel.model.parts",
         "cogmodel.model.rollout",
     )
-    return content_key("outcomes", (problem, plan_set, execution), code)
+
+
+def _outcomes_key(problem: Problem, plan_set: PlanSet, execution: Execution) -> str:
+    return content_key("outcomes", (problem, plan_set, execution), _rollout_code())
 
 
 @dataclass(frozen=True)
@@ -109,6 +114,18 @@ class ModelRun:
     predictions: dict[str, VariantPredictions] = field(repr=False)
     #: The planner's search statistics per (problem, plan set).
     searches: dict[tuple[int, PlanSet], SearchStats] = field(repr=False)
+    #: The cache the run read and filled (for :meth:`executed_motion`).
+    cache: Cache = field(default_factory=Cache, repr=False, compare=False)
+
+    def executed_motion(
+        self, problem: Problem, outcome: PlanOutcome, execution: Execution
+    ) -> Motion:
+        """:func:`~cogmodel.model.rollout.executed_motion`, kept in the run's cache: a report's
+        plan drawings would otherwise re-solve their trajectories in every warm run."""
+        key = content_key("motion", (problem, outcome, execution), _rollout_code())
+        return self.cache.get_or_compute_key(
+            key, lambda: executed_motion(problem, outcome, execution)
+        )
 
     def variant(self, name: str) -> Variant:
         """The run's variant of that name (every part, every setting it was run with)."""
@@ -191,7 +208,7 @@ def run_model(
         )
         for v in variants
     }
-    return ModelRun(ids, tuple(variants), outcomes, predictions, searches)
+    return ModelRun(ids, tuple(variants), outcomes, predictions, searches, cache)
 
 
 #: How long to wait for a Dask scheduler before giving up with a clear error.

@@ -15,7 +15,6 @@ from statsmodels.stats.proportion import proportion_confint
 from cogmodel.fitting import Analysis, Observations
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.predict import ModelRun
-from cogmodel.model.rollout import executed_motion
 from cogmodel.report.plan_drawing import plan_figure
 from cogmodel.scene import ProblemSet
 
@@ -161,6 +160,6 @@ def plan_drawings(
             f"Problem {pid}: cheapest plan of `{best.variant}` ({hands}, cost {cost:g}{mirror}); "
             f"{first} data {best.observed[j]:.3f}, fitted P(one hand) {best.predicted[j]:.3f}"
         )
-        motion = executed_motion(problem, outcome, run.variant(best.variant).execution)
+        motion = run.executed_motion(problem, outcome, run.variant(best.variant).execution)
         out[pid] = (caption, plan_figure(motion, problem))
     return out
