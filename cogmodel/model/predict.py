@@ -3,8 +3,11 @@
 The work is split by what it depends on: symbolic solutions by (problem, plan set), plan
 outcomes by (problem, plan set, :class:`Execution`); variants that share a plan set and an
 execution share
-the outcomes and differ only in how they score and choose, which is cheap. Each problem is one
-job (joblib processes, or a Dask cluster with ``scheduler``); the jobs share the disk cache.
+the outcomes and differ only in how they score and choose, which is cheap. The symbolic stage
+runs first, in the calling process; its plans are then cut into tasks by shared prefix of moves
+(:func:`plan_tasks`: no task above :data:`MAX_TASK_SHARE` of the work, so one big problem no
+longer holds the last worker alone), run largest first (joblib processes, or a Dask cluster
+with ``scheduler``), and merged back into the planner's order; the jobs share the disk cache.
 
 Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 :mod:`cogmodel.model.choice`), and counted in :attr:`ModelRun.unsolved`.
@@ -12,7 +15,7 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -27,6 +30,7 @@ from cogmodel.model.parts import Execution, PlanSet
 from cogmodel.model.rollout import Rollouts, executed_motion
 from cogmodel.model.variants import Variant
 from cogmodel.scene import Problem
+from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.search import SearchStats, SolutionSet
 
 #: Outcomes of one problem: keyed by (plan set, execution), in the planner's order of solutions.
@@ -66,21 +70,131 @@ class ProblemResult:
     outcomes: ProblemOutcomes
 
 
-def problem_outcomes(problem: Problem, needs: Needs, cache: Cache) -> ProblemResult:
-    """The outcomes of every plan of ``problem`` for each (plan set, execution) in ``needs``."""
+# -- scheduling: tasks below the problem level, largest first ---------------------------------
+#: No task's estimated work above this share of the run's (one big problem is ~44% of the
+#: paper's): split finer than the 5% the issue asks, so a handful of workers stay busy to the end.
+MAX_TASK_SHARE = 0.025
+
+
+@dataclass(frozen=True)
+class Task:
+    """Part of one problem's work: the plans of each plan set that share a prefix of moves.
+
+    Plans with a common prefix share its geometric steps and verdicts, so a task keeps them
+    together; ``work`` is the number of distinct prefixes (steps) its plans need.
+    """
+
+    problem: Problem
+    plans: dict[PlanSet, tuple[Plan, ...]]
+    work: int
+
+
+def plan_nodes(solutions: Mapping[PlanSet, SolutionSet]) -> dict[Plan, tuple[int, ...]]:
+    """Each plan's nodes in the prefix tree (its moves up to each timestamp), numbered: plans
+    of all plan sets share the numbers of their common prefixes."""
+    ids: dict[tuple[tuple[Move, ...], ...], int] = {}
+    nodes = {}
+    for plan in dict.fromkeys(p for s in solutions.values() for p in s.plans):
+        steps = tuple(plan.at(t) for t in range(1, plan.makespan + 1))
+        nodes[plan] = tuple(ids.setdefault(steps[:t], len(ids)) for t in range(1, len(steps) + 1))
+    return nodes
+
+
+def tree_size(nodes: Mapping[Plan, tuple[int, ...]]) -> int:
+    """Distinct nodes (geometric steps) of the plans numbered by :func:`plan_nodes`."""
+    return len({n for ns in nodes.values() for n in ns})
+
+
+def split_problem(
+    problem: Problem,
+    solutions: Mapping[PlanSet, SolutionSet],
+    nodes: Mapping[Plan, tuple[int, ...]],
+    limit: int,
+) -> list[Task]:
+    """The problem's plans (all plan sets together) cut by prefix until each part's work is at
+    most ``limit`` steps, or its plans share their whole length; each plan set keeps the
+    planner's order within a task."""
+
+    def work(group: list[Plan]) -> int:
+        return tree_size({p: nodes[p] for p in group})
+
+    def cut(group: list[Plan], depth: int) -> list[list[Plan]]:
+        if work(group) <= limit or all(len(nodes[p]) < depth for p in group):
+            return [group]
+        parts: dict[int, list[Plan]] = {}
+        for p in group:
+            parts.setdefault(nodes[p][min(depth, len(nodes[p])) - 1], []).append(p)
+        if len(parts) == 1:
+            return cut(group, depth + 1)
+        return [g for part in parts.values() for g in cut(part, depth + 1)]
+
+    tasks = []
+    for group in cut(list(nodes), 1):
+        members = set(group)
+        plans = {ps: tuple(p for p in s.plans if p in members) for ps, s in solutions.items()}
+        tasks.append(Task(problem, plans, work(group)))
+    return tasks
+
+
+def plan_tasks(
+    problems: Sequence[Problem],
+    solutions: Mapping[tuple[int, PlanSet], SolutionSet],
+    max_share: float = MAX_TASK_SHARE,
+) -> list[Task]:
+    """Every problem's work as tasks of at most ``max_share`` of the total, largest first (a
+    big task started last would keep one worker busy while the others idle)."""
+    per_problem = {p.id: {ps: s for (i, ps), s in solutions.items() if i == p.id} for p in problems}
+    nodes = {i: plan_nodes(sols) for i, sols in per_problem.items()}
+    total = sum(tree_size(by_plan) for by_plan in nodes.values())
+    limit = max(1, int(max_share * total))
+    tasks = [t for p in problems for t in split_problem(p, per_problem[p.id], nodes[p.id], limit)]
+    return sorted(tasks, key=lambda t: -t.work)
+
+
+def task_outcomes(
+    problem: Problem, needs: Needs, plans: Mapping[PlanSet, tuple[Plan, ...]], cache: Cache
+) -> dict[tuple[PlanSet, Execution], tuple[PlanOutcome, ...]]:
+    """A task's job: the outcomes of its plans for each (plan set, execution) in ``needs``."""
     rollouts = Rollouts(problem, cache)
-    solutions: dict[PlanSet, SolutionSet] = {
-        ps: cache.get_or_compute_key(_solutions_key(problem, ps), lambda ps=ps: ps.solve(problem))
-        for ps, _ in needs
+    return {(ps, ex): tuple(rollouts.outcome(p, ps, ex) for p in plans[ps]) for ps, ex in needs}
+
+
+def _compute(
+    problems: Sequence[Problem],
+    needs: Needs,
+    cache: Cache,
+    n_jobs: int,
+    scheduler: str | None,
+) -> list[ProblemResult]:
+    """The results of ``problems`` (none of them cached): the symbolic stage here (it takes
+    under a second and gives the plans), the rollouts as :func:`plan_tasks` in parallel, then
+    each problem's outcomes merged back into the planner's order and cached whole."""
+    solutions = {
+        (p.id, ps): cache.get_or_compute_key(_solutions_key(p, ps), lambda p=p, ps=ps: ps.solve(p))
+        for p in problems
+        for ps in dict.fromkeys(ps for ps, _ in needs)
     }
-    outcomes: ProblemOutcomes = {
-        (ps, ex): cache.get_or_compute_key(
-            _outcomes_key(problem, ps, ex),
-            lambda ps=ps, ex=ex: tuple(rollouts.outcome(p, ps, ex) for p in solutions[ps].plans),
-        )
-        for ps, ex in needs
-    }
-    return ProblemResult({w: s.stats for w, s in solutions.items()}, outcomes)
+    tasks = plan_tasks(problems, solutions)
+    jobs = (joblib.delayed(task_outcomes)(t.problem, needs, t.plans, cache) for t in tasks)
+    n = min(n_jobs, len(tasks)) if n_jobs > 0 else n_jobs
+    done = _on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n)(jobs)
+    found: dict[tuple[int, PlanSet, Execution], dict[Plan, PlanOutcome]] = {}
+    for task, part in zip(tasks, done, strict=True):
+        for (ps, ex), outs in part.items():
+            found.setdefault((task.problem.id, ps, ex), {}).update(
+                zip(task.plans[ps], outs, strict=True)
+            )
+    results = []
+    for p in problems:
+        outcomes: ProblemOutcomes = {}
+        for ps, ex in needs:
+            by_plan = found.get((p.id, ps, ex), {})
+            outcomes[ps, ex] = tuple(by_plan[q] for q in solutions[p.id, ps].plans)
+            if cache.enabled:
+                cache.store(_outcomes_key(p, ps, ex), outcomes[ps, ex])
+        searches = {ps: solutions[p.id, ps].stats for ps, _ in needs}
+        results.append(ProblemResult(searches, outcomes))
+    return results
 
 
 def cached_result(problem: Problem, needs: Needs, cache: Cache) -> ProblemResult | None:
@@ -184,9 +298,7 @@ def run_model(
     results = [cached_result(p, needs, cache) for p in problems]
     todo = [p for p, r in zip(problems, results, strict=True) if r is None]
     if todo:
-        jobs = (joblib.delayed(problem_outcomes)(p, needs, cache) for p in todo)
-        n = min(n_jobs, len(todo)) if n_jobs > 0 else n_jobs
-        done = iter(_on_dask(scheduler, jobs) if scheduler else joblib.Parallel(n_jobs=n)(jobs))
+        done = iter(_compute(todo, needs, cache, n_jobs, scheduler))
         results = [r if r is not None else next(done) for r in results]
     outcomes = {p.id: r.outcomes for p, r in zip(problems, results, strict=True)}
     searches = {
