@@ -10,8 +10,15 @@ Also printed, from the cold run's ``solutions.csv``: per problem, the plans and 
 (distinct prefix-tree nodes), and the mean effort per timestamp of the surviving plans under
 DART -- the figure :data:`cogmodel.model.costs.EFFORT_UNIT` is set from.
 
-Run: ``python benchmarks/bench_predict.py [--problem ID ...] [--variant NAME ...] [--jobs N]``
-(default: every problem, every preset, 2 jobs).
+Scheduling (issue 18): the task plan (problems cut by shared move prefix, largest first) with
+its largest task's share of the estimated work (target <= 5%); with ``--pairs K``, K cold runs
+with ``--jobs 1`` and with ``--jobs N`` in turn, and the median of the pairs' wall-time ratios
+(target speed-up >= 1.7 with 2 jobs on 2 cores); with ``--time-tasks``, every task timed alone
+in this process on a cold cache: the largest task's measured share of the work and the critical
+path (the largest task's seconds: no number of workers finishes sooner).
+
+Run: ``python benchmarks/bench_predict.py [--problem ID ...] [--variant NAME ...] [--jobs N]
+[--pairs K] [--time-tasks]`` (default: every problem, every preset, 2 jobs).
 """
 
 from __future__ import annotations
@@ -73,26 +80,109 @@ def summarise(solutions: Path) -> None:
         )
 
 
+def task_plan(problem_ids: list[str], variant_names: list[str], time_tasks: bool) -> None:
+    """The scheduler's tasks: their number and largest share, estimated and (timed) measured."""
+    from cogmodel.cache import Cache
+    from cogmodel.model.predict import plan_tasks, task_outcomes
+    from cogmodel.model.variants import PRESETS
+    from cogmodel.scene import load_problems
+
+    problem_set = load_problems()
+    problems = [problem_set.problem(int(i)) for i in problem_ids] or list(problem_set.problems)
+    variants = [PRESETS[n] for n in variant_names] or list(PRESETS.values())
+    needs = tuple(dict.fromkeys((v.plan_set, v.execution) for v in variants))
+    t0 = time.perf_counter()
+    solutions = {
+        (p.id, ps): ps.solve(p) for p in problems for ps in dict.fromkeys(ps for ps, _ in needs)
+    }
+    tasks = plan_tasks(problems, solutions)
+    planned = time.perf_counter() - t0
+    work = sum(t.work for t in tasks)
+    big = tasks[0]
+    print(
+        f"\ntask plan: {len(tasks)} tasks from {len(problems)} problems in {planned:.2f} s "
+        f"(symbolic stage included); largest: problem {big.problem.id}, {big.work} of {work} "
+        f"steps = {100 * big.work / work:.1f}% of the estimated work   (target <= 5%)"
+    )
+    if not time_tasks:
+        return
+    with tempfile.TemporaryDirectory(prefix="bench-tasks-") as tmp:
+        cache = Cache(Path(tmp))
+        seconds = []
+        for t in tasks:
+            start = time.process_time()
+            task_outcomes(t.problem, needs, t.plans, cache)
+            seconds.append(time.process_time() - start)
+    total = sum(seconds)
+    worst = max(range(len(tasks)), key=seconds.__getitem__)
+    print(
+        f"timed alone (CPU s, cold, serial): total {total:.1f} s; largest task problem "
+        f"{tasks[worst].problem.id}, {seconds[worst]:.1f} s = {100 * seconds[worst] / total:.1f}% "
+        f"(target <= 5%); critical path {seconds[worst]:.1f} s, so at most "
+        f"{total / seconds[worst]:.0f} workers can be kept busy"
+    )
+    for workers in (2, 4, 16):
+        span = makespan(seconds, workers)
+        print(
+            f"  these times dealt largest first to {workers:>2} workers: the last ends at "
+            f"{span:.1f} s, a speed-up of {total / span:.2f} (the machine's load aside)"
+        )
+
+
+def makespan(seconds: list[float], workers: int) -> float:
+    """When the last of ``workers`` finishes, each taking the next task (in the scheduler's
+    order, largest first) as soon as it is free."""
+    free = [0.0] * workers
+    for s in seconds:
+        free[free.index(min(free))] += s
+    return max(free)
+
+
+def paired_speedup(args: list[str], jobs: str, pairs: int, root: Path) -> None:
+    """Cold runs with --jobs 1 and --jobs N in turn; the median of the pairs' wall ratios."""
+    ratios = []
+    for k in range(pairs):
+        one = predict([*args, "--jobs", "1"], root / f"pair{k}-1", root / "out")
+        many = predict([*args, "--jobs", jobs], root / f"pair{k}-n", root / "out")
+        ratios.append(one[0] / many[0])
+        print(
+            f"pair {k + 1}: --jobs 1 {one[0]:.1f} s wall ({one[1]:.1f} s CPU), "
+            f"--jobs {jobs} {many[0]:.1f} s wall ({many[1]:.1f} s CPU), speed-up {ratios[-1]:.2f}"
+        )
+    ratios.sort()
+    print(
+        f"cold speed-up --jobs {jobs} vs --jobs 1: median {ratios[len(ratios) // 2]:.2f} over "
+        f"{pairs} pair(s), range {ratios[0]:.2f}-{ratios[-1]:.2f}   (target >= 1.7)"
+    )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--problem", action="append", default=[])
     parser.add_argument("--variant", action="append", default=[])
     parser.add_argument("--jobs", default="2")
+    parser.add_argument("--pairs", type=int, default=0, help="cold --jobs 1 / --jobs N pairs")
+    parser.add_argument("--time-tasks", action="store_true", help="time every task alone")
     opts = parser.parse_args()
-    args = ["--jobs", opts.jobs]
+    scope: list[str] = []
     for p in opts.problem:
-        args += ["--problem", p]
+        scope += ["--problem", p]
     for v in opts.variant:
-        args += ["--variant", v]
+        scope += ["--variant", v]
+    args = ["--jobs", opts.jobs, *scope]
     root = Path(tempfile.mkdtemp(prefix="bench-predict-"))
     load = os.getloadavg()
+    print(f"load average before the runs: {load[0]:.1f} on {os.cpu_count()} cores")
+    task_plan(opts.problem, opts.variant, opts.time_tasks)
     try:
+        if opts.pairs:
+            paired_speedup(scope, opts.jobs, opts.pairs, root)
         cold = predict(args, root / "cache", root / "out")
         warm = predict(args, root / "cache", root / "out")
         summarise(root / "out" / "solutions.csv")
         n_entries = sum(1 for _ in (root / "cache").rglob("*.pkl"))
-        scope = f"problems {opts.problem or 'all'}, variants {opts.variant or 'all'}"
-        print(f"\n{scope}, --jobs {opts.jobs}")
+        what = f"problems {opts.problem or 'all'}, variants {opts.variant or 'all'}"
+        print(f"\n{what}, --jobs {opts.jobs}")
         print(f"load average before the runs: {load[0]:.1f} on {os.cpu_count()} cores")
         print(
             f"cold: {cold[0]:7.1f} s wall, {cold[1]:7.1f} s CPU   (target <= 180 s, all problems)"
