@@ -185,9 +185,9 @@ def test_paired_comparison_prefers_the_true_model(truth):
     good, bad = make_spec(truth, obs), make_spec(wrong, obs)
     bg, bb = refit(good, samples), refit(bad, samples)
     c = compare(bg, bb, fit(good).r, fit(bad).r)
-    assert c.r_diff > 0 and c.ci_low > 0 and c.p_value < 0.05
+    assert c.r_diff > 0 and c.ci_low > 0 and c.p_one_sided < 0.05 and c.p_two_sided < 0.05
     reverse = compare(bb, bg, fit(bad).r, fit(good).r)
-    assert reverse.p_value > 0.95
+    assert reverse.p_one_sided > 0.95 and reverse.p_two_sided == pytest.approx(c.p_two_sided)
     assert reverse.r_diff == pytest.approx(-c.r_diff)
 
 

@@ -141,15 +141,17 @@ OLD = {
         "0x1.274fa13ca5065p+5",
         "0x1.876a62a176550p+5",
     ],
+    # issue 16: the lapse grid now reaches 0.9 (steps of 0.1), so the start, the CV folds and the
+    # bootstrap moved (the fit's log-likelihood by 7e-10, beta by 1e-6)
     "lapse": [
-        "-0x1.bb2457a7ad9a6p+6",
-        "0x1.a6113959acb22p-1",
-        "0x1.b9f0f8a1a3a8dp-3",
-        "0x1.000095157aa7dp-5",
-        "0x1.f6cf069299240p-7",
-        "0x1.c3e22201b21a8p+3",
-        "0x1.496ec275c45edp+5",
-        "0x1.8e06e383da5b1p+5",
+        "-0x1.bb2457a7a1d22p+6",
+        "0x1.a61112eda4713p-1",
+        "0x1.b9f0d0efbdc7bp-3",
+        "0x1.00006593fefb3p-5",
+        "0x1.f6cef12be3923p-7",
+        "0x1.c393eb20d8ebbp+3",
+        "0x1.4522cbdd5e8e7p+5",
+        "0x1.8dffb79a423fep+5",
     ],
 }
 
@@ -181,9 +183,13 @@ def test_analysis_summary_and_fits_table_state_how_fits_were_made():
         [(pr, "lab", "binomial", lab.value[j], 10) for j, pr in enumerate(lab.problems)],
         columns=["problem", "experiment", "kind", "value", "n"],
     )
-    result = analyse({"a": toy_predictions("a", seed=1, n_problems=n)}, data, n_samples=50)
+    preds = {"a": toy_predictions("a", seed=1, n_problems=n)}
+    result = analyse(preds, data, n_samples=50, lapse=False)
     row = result.fits_table().iloc[0]
     assert row["free"] == "beta" and row["bounds"] == "beta [0, 50]"
+    lapsed = analyse(preds, data, n_samples=50).fits_table().iloc[0]  # the default: a lapse
+    assert lapsed["free"] == "beta lapse" and lapsed["bounds"] == "beta [0, 50]; lapse [0, 0.99]"
+    assert lapsed["loglik"] >= lapsed["loglik_no_lapse"] - 1e-9
     assert row["beta_ci_low"] < row["beta"] < row["beta_ci_high"]
     assert row["optimizer"].startswith("statsmodels GenericLikelihoodModel")
     text = result.summary()

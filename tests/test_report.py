@@ -55,7 +55,15 @@ def test_report_files_tables_and_determinism(analysis, tmp_path):
     for _, row in comps.iterrows():
         assert f"| {row['r_diff']:.3f} | [{row['ci_low']:.3f}, {row['ci_high']:.3f}] |" in md
     assert "a note" in md and "`test`" in md
-    assert "![Per-problem data and the best variant](fig_problems.png)" in md
+    assert "](fig_problems.png)" in md and "Wilson score intervals" in md
+    # the headline first: summary, then the paper's protocol, then the CV comparison
+    order = [md.index(h) for h in ("## Summary", "## Paper protocol", "## Model comparison (cr")]
+    assert order == sorted(order)
+    protocol = pd.read_csv(tmp_path / "a" / "paper_protocol.csv")
+    assert set(protocol["variant"]) == {"full", "full-efficient"}
+    tests = pd.read_csv(tmp_path / "a" / "paper_tests.csv")
+    assert tests.empty  # the paper's claims name its experiments, physical and mental
+    assert "**Small data:**" not in md  # 12 problems, r defined in every resample
     # per-problem table: the data beside each variant's fitted prediction
     lab = analysis.experiments["lab"]
     fe = analysis.fits["full-efficient", "lab"]

@@ -169,7 +169,10 @@ def test_new_experiment_end_to_end(experiment):
         "r_diff",
         "ci_low",
         "ci_high",
-        "p_value",
+        "p_two_sided",
+        "p_one_sided",
+        "p_percentile_one_sided",
+        "identical",
     ]
     predictions = pd.read_csv(out_a / "predictions.csv")
     assert set(predictions["variant"]) == set(VARIANTS)
@@ -270,3 +273,29 @@ def test_the_example_variant_file_reports_its_custom_rule(experiment):
     custom = fits[fits["variant"] == "full-efficient-cheapest"]
     assert len(custom) == 2 and custom["free"].str.contains("lapse").all()
     assert "CheapestRule(lapse=0.05, beta=1.0)" in (out / "report.md").read_text()
+
+
+def test_the_report_opens_with_the_protocol_and_flags_small_data(experiment, capsys):
+    """Issue 16 on the tiny experiment: the new sections and columns, the small-data warning
+    (6 problems, below the minimum) in the summary and on stderr, and --no-lapse."""
+    problems, data, tmp = experiment
+    assert reproduce(problems, data, tmp / "a", tmp / "cache") == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("warning: small data:") and "6 problems" in err[0]
+    report = (tmp / "a" / "report.md").read_text()
+    heads = ["## Summary", "## Paper protocol", "## Model comparison (cross-validated)"]
+    assert [report.index(h) for h in heads] == sorted(report.index(h) for h in heads)
+    assert "**Small data:**" in report and "## Fits without a lapse" in report
+    fits = pd.read_csv(tmp / "a" / "fits.csv")
+    assert fits["lapse"].between(0, 1).all() and fits["free"].str.contains("lapse").all()
+    for column in ("loglik_no_lapse", "aic_no_lapse", "cv_loglik_no_lapse", "lapse_ci_high"):
+        assert fits[column].notna().all(), column
+    assert (fits["aic_no_lapse"] >= fits["aic"] - 2.0 - 1e-6).all()  # one parameter more at most
+    ceilings = pd.read_csv(tmp / "a" / "noise_ceilings.csv")
+    assert set(ceilings["method"]) == {"split-half"}  # the tiny data has one row per person
+    protocol = pd.read_csv(tmp / "a" / "paper_protocol.csv")
+    assert list(protocol["variant"]) == ["symbolic-efficient"] * 2
+    assert reproduce(problems, data, tmp / "b", tmp / "cache", "--no-lapse") == 0
+    plain = pd.read_csv(tmp / "b" / "fits.csv")
+    assert plain["lapse"].isna().all() and plain["loglik_no_lapse"].isna().all()
+    assert "--no-lapse" in (tmp / "b" / "report.md").read_text()

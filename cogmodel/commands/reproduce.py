@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import shlex
+import sys
 import time
 from pathlib import Path
 
@@ -57,7 +58,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="ml: binomial / beta likelihood by data kind; lsq: least squares",
     )
     parser.add_argument(
-        "--fit-lapse", action="store_true", help="fit a lapse rate for every variant"
+        "--no-lapse",
+        action="store_true",
+        help="fit beta alone (the default also fits a lapse for every variant and keeps the "
+        "fit without one beside it)",
     )
     parser.add_argument(
         "--no-participants",
@@ -89,8 +93,8 @@ def command_line(args: argparse.Namespace) -> str:
         parts += ["--variant-file", display_path(args.variant_file)]
     if args.method != "ml":
         parts += ["--method", args.method]
-    if args.fit_lapse:
-        parts.append("--fit-lapse")
+    if args.no_lapse:
+        parts.append("--no-lapse")
     if args.no_participants:
         parts.append("--no-participants")
     return shlex.join(parts)
@@ -149,7 +153,7 @@ def run(args: argparse.Namespace) -> int:
         n_samples=args.samples,
         seed=args.seed,
         method=args.method,
-        fit_lapse=True if args.fit_lapse else None,
+        lapse=not args.no_lapse,
         comparisons=DEFAULT_COMPARISONS,
         participants=not args.no_participants,
         progress=not args.no_progress,
@@ -179,6 +183,12 @@ def run(args: argparse.Namespace) -> int:
         f"wrote {len(written)} files to {out}"
     )
     for e in analysis.experiments:
-        best = analysis.best(e)
-        print(f"  {e}: best variant by AIC {best.variant} (beta {best.beta:.3f}, r {best.r:.3f})")
+        best, cv = analysis.best_cv(e), analysis.cv[analysis.best_cv(e).variant, e]
+        print(
+            f"  {e}: best variant by CV log-likelihood {best.variant} "
+            f"(CV log-lik {cv.loglik:.1f}, CV r {cv.r:.3f}); by AIC {analysis.best(e).variant}"
+        )
+    warnings = analysis.warnings()
+    if warnings:
+        print("warning: small data: " + "; ".join(warnings), file=sys.stderr)
     return 0

@@ -8,8 +8,9 @@ twins). Everything random comes from one seed.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
+import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
@@ -23,6 +24,7 @@ from cogmodel.fitting.bootstrap import (
     percentile_ci,
     refit,
 )
+from cogmodel.fitting.ceiling import NoiseCeiling, noise_ceiling
 from cogmodel.fitting.data import Observations, columns_for, experiments
 from cogmodel.fitting.fit import (
     CrossValidation,
@@ -33,7 +35,17 @@ from cogmodel.fitting.fit import (
     make_spec,
     pearson_r,
 )
+from cogmodel.fitting.protocol import PaperProtocol, paper_protocol
 from cogmodel.fitting.summary import analysis_summary
+
+#: Fewer problems than this and the report and the CLI flag the data as small: at n = 10 the 95%
+#: Fisher-z interval of an r of .7 (the paper's size of effect) is [.13, .92], at n = 8
+#: [-.01, .94]; below 10 such an r can hardly be told from none, let alone from another r.
+MIN_PROBLEMS = 10
+#: A bootstrap whose r is undefined (constant predictions or data) in more than this share of
+#: resamples is flagged: the percentile intervals leave those resamples out, so they describe
+#: only the resamples in which the variant happened to vary.
+MAX_UNDEFINED_SHARE = 0.01
 
 #: Paired comparisons the paper's argument rests on (variant a is expected to do better):
 #: the full efficient model against the other three paper models, DART against pymunk physics,
@@ -72,6 +84,19 @@ FIT_COLUMNS = (
     "beta_ci_low",
     "beta_ci_high",
     "optimizer",
+    # issue 16: the lapse's interval, the out-of-sample log-likelihood, the noise ceiling and the
+    # fit without a lapse (NaN when the analysis ran without the lapse)
+    "lapse_ci_low",
+    "lapse_ci_high",
+    "cv_loglik",
+    "noise_ceiling",
+    "beta_no_lapse",
+    "loglik_no_lapse",
+    "aic_no_lapse",
+    "bic_no_lapse",
+    "r_no_lapse",
+    "cv_r_no_lapse",
+    "cv_loglik_no_lapse",
 )
 COMPARISON_COLUMNS = (
     "experiment",
@@ -80,7 +105,10 @@ COMPARISON_COLUMNS = (
     "r_diff",
     "ci_low",
     "ci_high",
-    "p_value",
+    "p_two_sided",
+    "p_one_sided",
+    "p_percentile_one_sided",
+    "identical",
 )
 
 
@@ -110,6 +138,13 @@ class Analysis:
     seed: int
     method: str
     participants_resampled: tuple[str, ...]
+    #: Whether every fit has a free lapse (the default); then ``no_lapse`` and ``cv_no_lapse``
+    #: hold the same fits with the lapse fixed at 0.
+    lapse: bool = False
+    no_lapse: dict[tuple[str, str], Fit] = field(default_factory=dict)
+    cv_no_lapse: dict[tuple[str, str], CrossValidation] = field(default_factory=dict)
+    ceilings: dict[str, NoiseCeiling] = field(default_factory=dict)
+    protocol: PaperProtocol | None = None
 
     @property
     def variants(self) -> tuple[str, ...]:
@@ -119,6 +154,36 @@ class Analysis:
         """The variant with the lowest AIC on an experiment (ties: the first in run order)."""
         fits = [f for (_, e), f in self.fits.items() if e == experiment]
         return min(fits, key=lambda f: f.aic)
+
+    def best_cv(self, experiment: str) -> Fit:
+        """The variant with the highest cross-validated log-likelihood on an experiment (the
+        primary comparison; ties: the first in run order)."""
+        keys = [k for k in self.fits if k[1] == experiment]
+        return self.fits[max(keys, key=lambda k: self.cv[k].loglik)]
+
+    def warnings(self) -> list[str]:
+        """Why the numbers may not carry weight: too few problems, or bootstraps whose r is
+        undefined in many resamples (:data:`MIN_PROBLEMS`, :data:`MAX_UNDEFINED_SHARE`)."""
+        out = [
+            f"`{e}` has {obs.n_problems} problems, fewer than {MIN_PROBLEMS}: its r and their "
+            "differences are too uncertain to rank variants"
+            for e, obs in self.experiments.items()
+            if obs.n_problems < MIN_PROBLEMS
+        ]
+        shares = {f"{v}/{e}": float(np.mean(~np.isfinite(b.r))) for (v, e), b in self.boot.items()}
+        if self.protocol is not None:
+            shares |= {
+                f"{r.variant}/{r.experiment} (paper protocol)": r.n_undefined / self.n_samples
+                for r in self.protocol.rows
+            }
+        flagged = [f"{k} {s:.0%}" for k, s in shares.items() if s > MAX_UNDEFINED_SHARE]
+        if flagged:
+            out.append(
+                f"r is undefined in more than {MAX_UNDEFINED_SHARE:.0%} of the bootstrap "
+                "resamples (constant predictions or data; left out of the intervals) for "
+                + ", ".join(flagged)
+            )
+        return out
 
     def fits_table(self) -> pd.DataFrame:
         rows = []
@@ -143,9 +208,29 @@ class Analysis:
                     "likelihood": f.likelihood,
                     "n_problems": len(f.problems),
                     **fit_record(f),
+                    **self._lapse_columns(key),
                 }
             )
         return pd.DataFrame(rows, columns=list(FIT_COLUMNS))
+
+    def _lapse_columns(self, key: tuple[str, str]) -> dict[str, float]:
+        f, nan = self.fits[key], float("nan")
+        lo, hi = f.intervals.get("lapse", (nan, nan))
+        plain, plain_cv = self.no_lapse.get(key), self.cv_no_lapse.get(key)
+        ceiling = self.ceilings.get(key[1])
+        return {
+            "lapse_ci_low": lo,
+            "lapse_ci_high": hi,
+            "cv_loglik": self.cv[key].loglik,
+            "noise_ceiling": ceiling.r if ceiling else nan,
+            "beta_no_lapse": plain.beta if plain else nan,
+            "loglik_no_lapse": plain.loglik if plain else nan,
+            "aic_no_lapse": plain.aic if plain else nan,
+            "bic_no_lapse": plain.bic if plain else nan,
+            "r_no_lapse": plain.r if plain else nan,
+            "cv_r_no_lapse": plain_cv.r if plain_cv else nan,
+            "cv_loglik_no_lapse": plain_cv.loglik if plain_cv else nan,
+        }
 
     def summary(self) -> str:
         """A compact text table of every fit (see :meth:`Fit.summary` for one in full)."""
@@ -154,6 +239,22 @@ class Analysis:
     def comparisons_table(self) -> pd.DataFrame:
         rows = [c.__dict__ for c in self.comparisons]
         return pd.DataFrame(rows, columns=list(COMPARISON_COLUMNS))
+
+    def ceilings_table(self) -> pd.DataFrame:
+        """noise_ceilings.csv: one row per experiment."""
+        rows = [
+            {
+                "experiment": c.experiment,
+                "noise_ceiling": c.r,
+                "reliability": c.reliability,
+                "method": c.method,
+                "lower_bound": c.lower_bound,
+                "description": c.description,
+            }
+            for c in self.ceilings.values()
+        ]
+        columns = ["experiment", "noise_ceiling", "reliability", "method", "lower_bound"]
+        return pd.DataFrame(rows, columns=[*columns, "description"])
 
     def human_table(self) -> pd.DataFrame:
         return pd.DataFrame([h.__dict__ for h in self.human])
@@ -216,16 +317,22 @@ def analyse(
     n_samples: int = 10_000,
     seed: int = 0,
     method: str = "ml",
-    fit_lapse: bool | None = None,
+    lapse: bool = True,
     comparisons: Sequence[tuple[str, str]] = DEFAULT_COMPARISONS,
     participants: bool = True,
     progress: bool = False,
 ) -> Analysis:
     """Fit every variant to every experiment, cross-validate, bootstrap and compare.
 
-    ``data`` is a frame from :func:`cogmodel.humandata.load_human_data`; ``fit_lapse`` None fits
-    a lapse only for variants whose rule has one. ``participants`` resamples participants as well
-    as problems when the data has one row per participant.
+    ``data`` is a frame from :func:`cogmodel.humandata.load_human_data`. ``lapse`` (default)
+    gives every fit a free lapse in [0, LAPSE_MAX] and keeps the fit with the lapse fixed at 0
+    beside it (``no_lapse``); False fits a lapse only for variants whose rule has one. Why the
+    default: a variant with no surviving one-hand (or two-hand) solution predicts exactly 0 (or 1),
+    and its likelihood is then decided by the clipping constant EPS, not by the model; a lapse
+    makes every likelihood a property of the model. The argument does not look at any fit.
+    ``participants`` resamples participants as well as problems when the data has one row per
+    participant. The paper's protocol (:func:`~cogmodel.fitting.protocol.paper_protocol`) runs
+    on the same resamples.
     """
     if not predictions:
         raise DataFileError("no variants to fit")
@@ -236,8 +343,12 @@ def analyse(
     exps = experiments(data)
     keys = [(v, e) for v in predictions for e in exps]
     specs = {
-        (v, e): make_spec(predictions[v], exps[e], method=method, fit_lapse=fit_lapse)
+        (v, e): make_spec(predictions[v], exps[e], method=method, fit_lapse=True if lapse else None)
         for v, e in keys
+    }
+    plain_specs = {
+        (v, e): make_spec(predictions[v].with_lapse(0.0), exps[e], method=method, fit_lapse=False)
+        for v, e in (keys if lapse else ())
     }
     samples = draw(exps, n_samples=n_samples, seed=seed, participants=participants)
     fits: dict[tuple[str, str], Fit] = {}
@@ -247,6 +358,8 @@ def analyse(
         fits[key] = fit(specs[key])
         cvs[key] = cross_validate(specs[key])
         boots[key] = refit(specs[key], samples)
+    no_lapse = {key: fit(spec, intervals=False) for key, spec in plain_specs.items()}
+    cv_no_lapse = {key: cross_validate(spec) for key, spec in plain_specs.items()}
     pairs = comparison_pairs(predictions, comparisons)
     tests = tuple(
         compare(boots[a, e], boots[b, e], fits[a, e].r, fits[b, e].r)
@@ -276,4 +389,9 @@ def analyse(
         seed=seed,
         method=method,
         participants_resampled=tuple(samples.values),
+        lapse=lapse,
+        no_lapse=no_lapse,
+        cv_no_lapse=cv_no_lapse,
+        ceilings={e: noise_ceiling(obs, seed=seed) for e, obs in exps.items()},
+        protocol=paper_protocol(predictions, data, samples=samples),
     )

@@ -159,9 +159,80 @@ def human_r(a: Observations, b: Observations, samples: Resamples) -> np.ndarray:
     return pearson_r(va[:, ia], vb[:, ib], w)
 
 
+TEST_METHOD = (
+    "bootstrap test of the difference d = r_a - r_b centred at the observed difference (Hall & "
+    "Wilson 1991): two-sided p = (1 + #{|d* - d| >= |d|}) / (1 + B), one-sided p (H1: r_a > "
+    "r_b) = (1 + #{d* - d >= d}) / (1 + B), over the B resamples in which both r are defined "
+    "(Davison & Hinkley 1997, eq. 4.11); beside it the percentile p, the share of resamples with "
+    "d* <= 0 (one-sided; two-sided twice the smaller tail), which is the p of inverting the "
+    "percentile interval and most likely the paper's \"direct hypothesis testing with the "
+    'bootstrap samples"'
+)
+
+
+@dataclass(frozen=True)
+class DifferenceTest:
+    """A bootstrap test of r_a - r_b (:data:`TEST_METHOD`); ``identical`` when the two
+    variants' r agree in the data and in every resample (nothing to test: the p-values are NaN).
+    """
+
+    r_diff: float
+    ci_low: float
+    ci_high: float
+    p_two_sided: float
+    p_one_sided: float
+    p_percentile_two_sided: float
+    p_percentile_one_sided: float
+    n_used: int
+    identical: bool
+
+
+def difference_test(
+    r_a: np.ndarray, r_b: np.ndarray, observed_a: float, observed_b: float, level: float = 0.95
+) -> DifferenceTest:
+    """Test r_a > r_b from paired bootstrap samples of both r (see :data:`TEST_METHOD`).
+
+    Under the null of no difference the centred difference d* - d spreads like d itself, so the
+    share of resamples whose centred difference is at least as extreme as the observed d is the
+    p-value; the percentile p instead asks how often the resampled difference is not positive
+    (the two disagree when the resampled differences are skewed). Resamples where either r is
+    undefined are left out (``n_used`` counts the others).
+    """
+    r_a, r_b = np.asarray(r_a, float), np.asarray(r_b, float)
+    if r_a.shape != r_b.shape:
+        raise ValueError("a paired test needs both r on the same resamples")
+    d = float(observed_a - observed_b)
+    diff = r_a - r_b
+    used = diff[np.isfinite(diff)]
+    lo, hi = percentile_ci(diff, level)
+    same = bool(
+        np.isclose(observed_a, observed_b, rtol=0.0, atol=1e-12)
+        and np.array_equal(np.isnan(r_a), np.isnan(r_b))
+        and np.allclose(used, 0.0, rtol=0.0, atol=1e-12)
+    )
+    nan = float("nan")
+    if same or used.size == 0 or not np.isfinite(d):
+        return DifferenceTest(d, lo, hi, nan, nan, nan, nan, int(used.size), same)
+    n = 1 + used.size
+    centred = used - d
+    below, above = float(np.mean(used <= 0.0)), float(np.mean(used >= 0.0))
+    return DifferenceTest(
+        r_diff=d,
+        ci_low=lo,
+        ci_high=hi,
+        p_two_sided=float((1 + np.sum(np.abs(centred) >= abs(d))) / n),
+        p_one_sided=float((1 + np.sum(centred >= d)) / n),
+        p_percentile_two_sided=min(1.0, 2.0 * min(below, above)),
+        p_percentile_one_sided=below,
+        n_used=int(used.size),
+        identical=same,
+    )
+
+
 @dataclass(frozen=True)
 class Comparison:
-    """Paired bootstrap test of whether variant a correlates better with the data than b."""
+    """Paired bootstrap test of whether variant a correlates better with the data than b
+    (the p-values as in :class:`DifferenceTest`)."""
 
     experiment: str
     variant_a: str
@@ -169,25 +240,27 @@ class Comparison:
     r_diff: float
     ci_low: float
     ci_high: float
-    p_value: float
+    p_two_sided: float
+    p_one_sided: float
+    p_percentile_one_sided: float
+    identical: bool
 
 
 def compare(a: BootstrapFit, b: BootstrapFit, r_a: float, r_b: float) -> Comparison:
-    """r_diff = r_a - r_b on the data; p = share of samples in which a's r is not above b's.
-
-    A sample where either r is undefined counts as "not above" (conservative).
-    """
+    """r_diff = r_a - r_b on the data, its percentile CI and :func:`difference_test`'s p-values
+    (one-sided: H1 r_a > r_b). Both variants must be refitted on the same resamples."""
     if a.experiment != b.experiment or a.r.shape != b.r.shape:
         raise ValueError("a paired comparison needs both variants refitted on the same samples")
-    diff = a.r - b.r
-    lo, hi = percentile_ci(diff)
-    above = np.isfinite(diff) & (diff > 0)
+    t = difference_test(a.r, b.r, r_a, r_b)
     return Comparison(
         experiment=a.experiment,
         variant_a=a.variant,
         variant_b=b.variant,
-        r_diff=float(r_a - r_b),
-        ci_low=lo,
-        ci_high=hi,
-        p_value=float(1.0 - above.mean()),
+        r_diff=t.r_diff,
+        ci_low=t.ci_low,
+        ci_high=t.ci_high,
+        p_two_sided=t.p_two_sided,
+        p_one_sided=t.p_one_sided,
+        p_percentile_one_sided=t.p_percentile_one_sided,
+        identical=t.identical,
     )

@@ -40,8 +40,10 @@ from cogmodel.model.parameters import BETA_MAX, Parameter, qualify, short
 
 #: Grid of temperatures: 0 (all solutions equally likely) and 120 log-spaced values up to BETA_MAX.
 BETA_GRID = np.concatenate([[0.0], np.geomspace(0.01, BETA_MAX, 120)])
-#: Grid of lapse rates for variants that fit one.
-LAPSE_GRID = np.linspace(0.0, 0.5, 11)
+#: Grid of lapse rates for fits with a lapse (start grid and bootstrap): steps of 0.1 up to 0.9,
+#: so the bootstrap reaches the large lapses that variants predicting exactly 0 or 1 fit
+#: (the old grid stopped at 0.5); :func:`refine` and the optimiser go between the steps.
+LAPSE_GRID = np.linspace(0.0, 0.9, 10)
 #: The fit's upper bound of the lapse (the rule accepts 1): at lapse 1 beta is not identifiable.
 LAPSE_MAX = 0.99
 #: Points of the start grid per extra parameter (neither beta nor the lapse, or the lapse beside
@@ -76,11 +78,11 @@ def uses_lapse(predictions: Predictions) -> bool:
 
 
 def extra_axis(param: Parameter, points: int) -> np.ndarray:
-    """Start-grid values of a parameter other than beta: the lapse on [0, 0.5] as
+    """Start-grid values of a parameter other than beta: the lapse on [0, 0.9] as
     :data:`LAPSE_GRID`; others evenly over their bounds (log-spaced for a positive scale such as
     the effort unit, whose bounds span more than a factor of 10)."""
     if param is LAPSE or param.name == "lapse":
-        return np.linspace(0.0, 0.5, points)
+        return np.linspace(0.0, LAPSE_GRID[-1], points)
     if param.lower > 0 and param.upper / param.lower > 10:
         return np.geomspace(param.lower, param.upper, points)
     return np.linspace(param.lower, param.upper, points)
@@ -152,12 +154,15 @@ class FitSpec:
     def fixing(self, name: str, value: float) -> FitSpec:
         """This spec with free parameter ``name`` fixed at ``value`` (for a profile)."""
         full = qualify(name)
-        return FitSpec(
+        sub = FitSpec(
             self.predictions.with_values({full: value}),
             self.observations,
             self.likelihood,
             free=tuple(n for n in self.free or () if n != full),
         )
+        if full == "choice.lapse" and self.beta_path:  # same lapse-0 predictions (p_beta)
+            object.__setattr__(sub, "_p_cache", self._p_cache)
+        return sub
 
     @cached_property
     def columns(self) -> np.ndarray:
@@ -202,15 +207,37 @@ class FitSpec:
             self._p_cache[key] = p
         return p if lapse is None else mix_lapse(p, lapse)
 
+    @property
+    def rule_lapse(self) -> float | None:
+        """The lapse of the predictions' rule, or None if the rule has none."""
+        if hasattr(self.predictions, "values"):
+            return self.predictions.values().get("choice.lapse")
+        return getattr(getattr(self.predictions, "rule", None), "lapse", None)
+
+    def p_beta(self, betas: np.ndarray, lapse: float | None) -> np.ndarray:
+        """P(one) on the beta path, shape (n_betas, n_problems), at ``lapse`` (None: the rule
+        has none). The lapse-0 prediction is cached by beta and the lapse mixed in after it
+        (the rule's own mix, :func:`~cogmodel.model.choice.mix_lapse`): profiles, derivatives
+        and the start grid re-evaluate the same betas under many lapses."""
+        betas = np.atleast_1d(np.asarray(betas, dtype=float))
+        if lapse is None:
+            return self.predictions.p_one(betas)[:, self.columns]
+        key = ("lapse 0", betas.tobytes())
+        p = self._p_cache.get(key)
+        if p is None:
+            p = self.predictions.with_lapse(0.0).p_one(betas)[:, self.columns]
+            if len(self._p_cache) > 1000:
+                self._p_cache.clear()
+            self._p_cache[key] = p
+        return mix_lapse(p, lapse)
+
     def predict(self, params: np.ndarray) -> np.ndarray:
         """P(one hand) for each observed problem at ``params``."""
         if not self.beta_path:
             return self._predict_general(params)
-        if not self.fit_lapse:
-            return self.predictions.p_one(float(params[0]))[0, self.columns]
         # numerical derivatives step just outside the bounds; the rule rejects a negative lapse
-        preds = self.predictions.with_lapse(float(np.clip(params[1], 0.0, 1.0)))
-        return preds.p_one(float(params[0]))[0, self.columns]
+        lapse = float(np.clip(params[1], 0.0, 1.0)) if self.fit_lapse else self.rule_lapse
+        return self.p_beta(np.array([float(params[0])]), lapse)[0]
 
     def nuisance(self, params: np.ndarray) -> float:
         return float(params[-1]) if self.likelihood.nuisance else 0.0
@@ -250,9 +277,7 @@ class FitSpec:
             )
         if not self.fit_lapse:
             return self.predictions.p_one(BETA_GRID)[None, :, self.columns]
-        return np.stack(
-            [self.predictions.with_lapse(lp).p_one(BETA_GRID)[:, self.columns] for lp in LAPSE_GRID]
-        )
+        return np.stack([self.p_beta(BETA_GRID, float(lp)) for lp in LAPSE_GRID])
 
     @cached_property
     def grid_params(self) -> np.ndarray:
@@ -529,7 +554,12 @@ def _describe_model(spec: FitSpec, params: np.ndarray) -> str:
 
 @dataclass(frozen=True, eq=False)
 class CrossValidation:
-    """Leave-one-problem-out predictions: each problem predicted by a fit to all the others."""
+    """Leave-one-problem-out predictions: each problem predicted by a fit to all the others.
+
+    ``held_out_loglik[i]`` is problem i's log-likelihood under the fit without it (the nuisance
+    parameter fitted on the others too); ``loglik`` their sum, the out-of-sample score that
+    needs no penalty for the number of parameters.
+    """
 
     variant: str
     experiment: str
@@ -538,6 +568,11 @@ class CrossValidation:
     betas: np.ndarray
     r: float
     rmse: float
+    held_out_loglik: np.ndarray = field(default_factory=lambda: np.empty(0))
+
+    @property
+    def loglik(self) -> float:
+        return float(self.held_out_loglik.sum())
 
 
 def _around(grid: np.ndarray, value: float, points: int) -> np.ndarray:
@@ -561,8 +596,8 @@ def refine(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:
     const = float((lik.constant(obs.value, obs.n) * weights).sum())
     best, best_ll = start, -np.inf
     for lapse in lapses:
-        preds = spec.predictions.with_lapse(float(lapse)) if spec.fit_lapse else spec.predictions
-        p = clip(preds.p_one(betas)[:, spec.columns])[:, None, :]
+        at = float(lapse) if spec.fit_lapse else spec.rule_lapse
+        p = clip(spec.p_beta(betas, at))[:, None, :]
         ll = np.einsum("fi,fbhi->bh", x, lik.coefs(p, nuis[None, :, None])) + const
         b, h = np.unravel_index(int(np.argmax(ll)), ll.shape)
         if ll[b, h] > best_ll:
@@ -584,12 +619,13 @@ def cross_validate(spec: FitSpec) -> CrossValidation:
     per_problem = spec.grid_loglik_obs()
     total = per_problem.sum(axis=1)
     n = spec.observations.n_problems
-    predicted, betas = np.empty(n), np.empty(n)
+    predicted, betas, held_out = np.empty(n), np.empty(n), np.empty(n)
     for i in range(n):
         keep = (np.arange(n) != i).astype(float)
         start = spec.grid_params[int(np.argmax(total - per_problem[:, i]))]
         params = refine(spec, keep, start) if spec.beta_path else optimise(spec, keep, start)
         predicted[i] = spec.predict(params)[i]
+        held_out[i] = spec.loglikeobs(params)[i]
         betas[i] = params[0] if spec.beta_path else spec.beta_of(params)
     y = spec.observations.value
     return CrossValidation(
@@ -600,4 +636,5 @@ def cross_validate(spec: FitSpec) -> CrossValidation:
         betas=betas,
         r=float(pearson_r(predicted, y)),
         rmse=rmse(predicted, y),
+        held_out_loglik=held_out,
     )

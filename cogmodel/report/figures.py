@@ -40,41 +40,66 @@ def data_interval(obs: Observations) -> np.ndarray | None:
     return None
 
 
+#: The paper's model, shown in the per-problem figure beside the best variant by CV.
+PAPER_MODEL = "full-efficient"
+BEST_COLOUR = "#bcbd22"
+
+
+def shown_variants(analysis: Analysis, experiment: str) -> list[str]:
+    """The variants the per-problem figure shows: the paper's model (if run) and the best by
+    cross-validated log-likelihood (once if they are the same)."""
+    names = [PAPER_MODEL] if PAPER_MODEL in analysis.variants else []
+    best = analysis.best_cv(experiment).variant
+    return names + ([best] if best not in names else [])
+
+
 def problem_bars(analysis: Analysis) -> Figure:
-    """Per experiment: the data per problem beside the prediction of the best variant (by AIC)."""
+    """Per experiment: the data per problem (95% intervals, :func:`data_interval`) beside the
+    fitted predictions of the paper's model and of the best variant by CV log-likelihood."""
     names = list(analysis.experiments)
-    fig = Figure(figsize=(14, 3.2 * len(names)))
+    fig = Figure(figsize=(14, 3.4 * len(names)))
     axes = fig.subplots(len(names), 1, squeeze=False)
     for i, (ax, name) in enumerate(zip(axes[:, 0], names, strict=True)):
         obs = analysis.experiments[name]
-        best = analysis.best(name)
+        shown = shown_variants(analysis, name)
+        width = 0.8 / (1 + len(shown))
         x = np.arange(obs.n_problems)
         err = data_interval(obs)
+        what = "Wilson 95% CI" if obs.kind == "binomial" else "95% CI"
         ax.bar(
-            x - 0.2,
+            x - 0.4 + width / 2,
             obs.value,
-            0.4,
+            width,
             color=_colour(i),
             edgecolor="black",
             linewidth=0.6,
-            label=f"{name} (data, n = {int(obs.n.max())})",
+            label=f"{name} data, n = {int(obs.n.max())}"
+            + (f" ({what})" if err is not None else " (no interval: single ratings unknown)"),
             yerr=err,
             error_kw={"ecolor": "#444444", "elinewidth": 1.0},
         )
-        ax.bar(
-            x + 0.2,
-            best.predicted,
-            0.4,
-            color=MODEL_COLOUR,
-            edgecolor="black",
-            linewidth=0.6,
-            label=f"{best.variant} (beta = {best.beta:.2f})",
-        )
+        titles = []
+        for k, v in enumerate(shown):
+            f = analysis.fits[v, name]
+            role = "paper's model" if v == PAPER_MODEL else "best by CV"
+            if v == PAPER_MODEL and v == analysis.best_cv(name).variant:
+                role += ", best by CV"
+            lapse = "" if np.isnan(f.lapse) else f", lapse = {f.lapse:.2f}"
+            ax.bar(
+                x - 0.4 + width * (k + 1.5),
+                f.predicted,
+                width,
+                color=(MODEL_COLOUR, BEST_COLOUR)[k % 2],
+                edgecolor="black",
+                linewidth=0.6,
+                label=f"{v} ({role}; fitted beta = {f.beta:.2f}{lapse})",
+            )
+            titles.append(f"{v} r = {f.r:.2f}, CV r = {analysis.cv[v, name].r:.2f}")
         ax.set_xticks(x, [str(p) for p in obs.problems])
         ax.set_xlim(-0.7, obs.n_problems - 0.3)
         ax.set_ylim(0, 1.05)
         ax.set_ylabel("P(one hand)")
-        ax.set_title(f"{name}: data and the best variant by AIC (r = {best.r:.2f})", loc="left")
+        ax.set_title(f"{name}: " + "; ".join(titles), loc="left")
         ax.legend(loc="upper right", frameon=False, fontsize=8)
         ax.spines[["top", "right"]].set_visible(False)
     axes[-1, 0].set_xlabel("problem")
@@ -83,7 +108,8 @@ def problem_bars(analysis: Analysis) -> Figure:
 
 
 def scatter_grid(analysis: Analysis) -> Figure:
-    """Rows: experiments; columns: variants; each panel data against fitted prediction, with r."""
+    """Rows: experiments; columns: variants; each panel data against fitted prediction, points
+    labelled by problem, with r and its 95% bootstrap percentile interval."""
     exps, variants = list(analysis.experiments), list(analysis.variants)
     fig = Figure(figsize=(2.4 * len(variants), 2.5 * len(exps)))
     axes = fig.subplots(len(exps), len(variants), squeeze=False, sharex=True, sharey=True)
@@ -94,10 +120,14 @@ def scatter_grid(analysis: Analysis) -> Figure:
             lo, hi = analysis.boot[v, e].ci()
             ax.plot([0, 1], [0, 1], color="#cccccc", linewidth=0.8, zorder=0)
             ax.scatter(f.predicted, f.observed, s=12, color=_colour(i), edgecolor="black", lw=0.3)
+            for pid, px, py in zip(f.problems, f.predicted, f.observed, strict=True):
+                ax.annotate(
+                    str(pid), (px, py), xytext=(2, 2), textcoords="offset points", fontsize=5
+                )
             ax.text(
                 0.04,
                 0.96,
-                f"r = {f.r:.2f}\n[{lo:.2f}, {hi:.2f}]",
+                f"r = {f.r:.2f}\n95% CI [{lo:.2f}, {hi:.2f}]",
                 transform=ax.transAxes,
                 va="top",
                 fontsize=8,
@@ -111,6 +141,7 @@ def scatter_grid(analysis: Analysis) -> Figure:
             if i == len(exps) - 1:
                 ax.set_xlabel("model", fontsize=9)
             ax.tick_params(labelsize=7)
+    fig.suptitle("data against fitted prediction; r with its 95% bootstrap percentile CI", size=9)
     fig.tight_layout()
     return fig
 

@@ -18,7 +18,10 @@ from matplotlib.figure import Figure
 
 from cogmodel.fileio import atomic_write, save_figure
 from cogmodel.fitting import EPS, Analysis
-from cogmodel.fitting.fit import BETA_GRID, BETA_MAX
+from cogmodel.fitting.analysis import MAX_UNDEFINED_SHARE, MIN_PROBLEMS
+from cogmodel.fitting.bootstrap import TEST_METHOD
+from cogmodel.fitting.fit import BETA_GRID, BETA_MAX, LAPSE_GRID, LAPSE_MAX
+from cogmodel.fitting.protocol import PAPER_HUMAN_R, PAPER_SOURCE, PaperProtocol
 from cogmodel.model.variants import Variant, describe_part
 from cogmodel.report.figures import problem_bars, scatter_grid
 
@@ -30,6 +33,14 @@ FITS_CSV = "fits.csv"
 COMPARISONS_CSV = "comparisons.csv"
 HUMAN_CSV = "human_agreement.csv"
 FITTED_CSV = "fitted.csv"
+PROTOCOL_CSV = "paper_protocol.csv"
+PROTOCOL_TESTS_CSV = "paper_tests.csv"
+CEILINGS_CSV = "noise_ceilings.csv"
+#: The summary's sentence on the claims' robustness until the specification curve lands.
+ROBUSTNESS_PLACEHOLDER = (
+    "Robustness of the paper's claims across modelling choices: not run in this report "
+    "(see `cogmodel multiverse`)."
+)
 PROBLEMS_PNG = "fig_problems.png"
 SCATTER_PNG = "fig_scatter.png"
 PLAN_PNG = "fig_plan_{problem}.png"
@@ -60,32 +71,201 @@ def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     return "\n".join(lines)
 
 
+def _ceiling_note(analysis: Analysis, e: str) -> str:
+    c = analysis.ceilings.get(e)
+    if c is None:
+        return ""
+    return f" (ceiling {'>= ' if c.lower_bound else ''}{fmt(c.r, 2)})"
+
+
+def _interval(f, name: str) -> str:
+    lo, hi = f.intervals.get(name, (float("nan"), float("nan")))
+    return f"[{fmt(lo)}, {fmt(hi)}]"
+
+
 def comparison_markdown(analysis: Analysis) -> str:
-    """The paper's comparison table: variants x experiments with r, CI, CV r, beta and AIC."""
+    """The model comparison: variants x experiments with the cross-validated log-likelihood
+    (primary; bold = best), CV r, r with its bootstrap CI, the fitted beta and lapse with their
+    profile intervals, and AIC (secondary)."""
     exps = list(analysis.experiments)
-    best = {e: analysis.best(e).variant for e in exps}
+    best = {e: analysis.best_cv(e).variant for e in exps}
     header = ["variant"]
     for e in exps:
-        header += [f"{e}: r [95% CI]", f"{e}: CV r", f"{e}: beta", f"{e}: AIC"]
+        header += [
+            f"{e}: CV log-lik",
+            f"{e}: CV r",
+            f"{e}: r [95% CI]{_ceiling_note(analysis, e)}",
+            f"{e}: beta [profile CI]",
+        ]
+        if analysis.lapse:
+            header.append(f"{e}: lapse [profile CI]")
+        header.append(f"{e}: AIC")
     rows = []
     for v in analysis.variants:
         row = [v]
         for e in exps:
             f = analysis.fits[v, e]
             lo, hi = analysis.boot[v, e].ci()
-            aic = fmt(f.aic, 1)
+            cv = fmt(analysis.cv[v, e].loglik, 1)
             row += [
-                f"{fmt(f.r)} [{fmt(lo)}, {fmt(hi)}]",
+                f"**{cv}**" if best[e] == v else cv,
                 fmt(analysis.cv[v, e].r),
-                fmt(f.beta),
-                f"**{aic}**" if best[e] == v else aic,
+                f"{fmt(f.r)} [{fmt(lo)}, {fmt(hi)}]",
+                f"{fmt(f.beta)} {_interval(f, 'beta')}",
             ]
+            if analysis.lapse:
+                row.append(f"{fmt(f.lapse)} {_interval(f, 'lapse')}")
+            row.append(fmt(f.aic, 1))
         rows.append(row)
     return markdown_table(header, rows)
 
 
+def no_lapse_markdown(analysis: Analysis) -> str:
+    """The same fits with the lapse fixed at 0 (the fits before issue 16)."""
+    exps = list(analysis.experiments)
+    header = ["variant"]
+    for e in exps:
+        header += [f"{e}: beta", f"{e}: log-lik", f"{e}: AIC", f"{e}: CV log-lik", f"{e}: CV r"]
+    rows = []
+    for v in analysis.variants:
+        row = [v]
+        for e in exps:
+            f, cv = analysis.no_lapse[v, e], analysis.cv_no_lapse[v, e]
+            row += [fmt(f.beta), fmt(f.loglik, 1), fmt(f.aic, 1), fmt(cv.loglik, 1), fmt(cv.r)]
+        rows.append(row)
+    return markdown_table(header, rows)
+
+
+def _p_cells(test, n_samples: int) -> list[str]:
+    if test.identical:
+        return ["identical predictions", "n/a", "n/a"]
+    return [
+        fmt_p(test.p_two_sided, n_samples),
+        fmt_p(test.p_one_sided, n_samples),
+        fmt_p(test.p_percentile_one_sided, n_samples),
+    ]
+
+
+P_HEADER = ["p two-sided", "p one-sided (a > b)", "percentile p (a > b)"]
+TEST_HEADER = ["experiment", "variant a", "variant b", "r(a) - r(b)", "95% CI"]
+
+
+def protocol_markdown(protocol: PaperProtocol, analysis: Analysis) -> str:
+    """The paper's protocol: r per paper variant and experiment beside the paper's value and the
+    noise ceiling, and the paper's comparisons as bootstrap tests."""
+    exps = list(analysis.experiments)
+    header = ["variant"]
+    for e in exps:
+        header += [f"{e}: r [95% CI]", f"{e}: paper r"]
+    rows = []
+    for v in dict.fromkeys(r.variant for r in protocol.rows):
+        row = [v]
+        for e in exps:
+            x = protocol.row(v, e)
+            row += [f"{fmt(x.r)} [{fmt(x.ci_low)}, {fmt(x.ci_high)}]", fmt(x.paper_r, 2)]
+        rows.append(row)
+    ceilings = "; ".join(
+        f"`{e}` {'>= ' if c.lower_bound else ''}{fmt(c.r)}" for e, c in protocol.ceilings.items()
+    )
+    human = [
+        h for h in analysis.human if {h.experiment_a, h.experiment_b} == {"physical", "mental"}
+    ]
+    tests = [
+        [
+            t.claim.experiment,
+            t.claim.variant_a,
+            t.claim.variant_b,
+            fmt(t.test.r_diff),
+            f"[{fmt(t.test.ci_low)}, {fmt(t.test.ci_high)}]",
+            *_p_cells(t.test, protocol.n_samples),
+            t.claim.paper,
+        ]
+        for t in protocol.tests
+    ]
+    text = [
+        "The paper's formula exactly: P(one hand) = sum over one-hand solutions of e^(-cost) / "
+        "sum over all solutions of e^(-cost), cost = s (symbolic) or f (full), i.e. the sum rule "
+        "at beta = 1 with no lapse; nothing is fitted. r = Pearson correlation with the data, "
+        f"95% percentile interval over {protocol.n_samples} bootstrap resamples (seed "
+        f"{protocol.seed}; "
+        + (
+            "participants resampled within problems in "
+            + ", ".join(f"`{e}`" for e in protocol.participants_resampled)
+            + ", problems resampled"
+            if protocol.participants_resampled
+            else "problems resampled: the data have no per-participant rows"
+        )
+        + f"). Paper r: the values the paper's text reports ({PAPER_SOURCE}); the paper's "
+        "figure gives the others only as scatter plots. Noise ceiling (the highest r any model "
+        f"could reach with these data): {ceilings}.",
+        markdown_table(header, rows),
+    ]
+    if human:
+        h = human[0]
+        text.append(
+            f"The two experiments' data correlate r = {fmt(h.r)} [{fmt(h.ci_low)}, "
+            f"{fmt(h.ci_high)}] (paper: r = {PAPER_HUMAN_R:.2f})."
+        )
+    if tests:
+        text.append(
+            "The paper's comparisons, each as a test of whether variant a correlates better "
+            f"than b: {TEST_METHOD}. The paper's one-sided direction is a > b in every row "
+            '(its "comparisons to ... p < .05" and "r = .68 ... compared to r = 0.63").\n\n'
+            + markdown_table(
+                [*TEST_HEADER, *P_HEADER, "paper"],
+                tests,
+            )
+        )
+    return "\n\n".join(text)
+
+
+def summary_markdown(analysis: Analysis) -> str:
+    """The headline: the paper protocol, the CV comparison, robustness, and warnings."""
+    lines = []
+    protocol = analysis.protocol
+    if protocol is not None and protocol.rows:
+        reported = [x for x in protocol.rows if not math.isnan(x.paper_r)]
+        if reported:
+            lines.append(
+                "- Paper protocol (beta = 1, no lapse): "
+                + "; ".join(
+                    f"`{x.variant}` on `{x.experiment}` r = {fmt(x.r, 2)} (paper {x.paper_r:.2f})"
+                    for x in reported
+                )
+                + "."
+            )
+        for t in protocol.tests:
+            verdict = (
+                "identical predictions"
+                if t.test.identical
+                else f"two-sided p = {fmt_p(t.test.p_two_sided, protocol.n_samples)}, "
+                f"percentile p = {fmt_p(t.test.p_percentile_one_sided, protocol.n_samples)}"
+            )
+            lines.append(
+                f"- `{t.claim.experiment}`: `{t.claim.variant_a}` - `{t.claim.variant_b}` "
+                f"r difference {fmt(t.test.r_diff)} ({verdict}; paper {t.claim.paper})."
+            )
+    for e in analysis.experiments:
+        b = analysis.best_cv(e)
+        c = analysis.ceilings.get(e)
+        lines.append(
+            f"- Best by cross-validated log-likelihood on `{e}`"
+            + (" (every fit with a lapse)" if analysis.lapse else "")
+            + f": `{b.variant}` (CV log-lik {fmt(analysis.cv[b.variant, e].loglik, 1)}, "
+            f"CV r {fmt(analysis.cv[b.variant, e].r)}; best by AIC `{analysis.best(e).variant}`)"
+            + (
+                f"; noise ceiling {'>= ' if c.lower_bound else ''}{fmt(c.r)} ({c.method})."
+                if c
+                else "."
+            )
+        )
+    lines.append(f"- {ROBUSTNESS_PLACEHOLDER}")
+    lines += [f"- **Small data:** {w}." for w in analysis.warnings()]
+    return "\n".join(lines)
+
+
 def tests_markdown(analysis: Analysis) -> str:
-    """The paired comparisons with the difference in r, its CI and the bootstrap p."""
+    """The paired comparisons of fitted variants: the difference in r, its CI and the tests."""
     rows = [
         [
             c.experiment,
@@ -93,12 +273,11 @@ def tests_markdown(analysis: Analysis) -> str:
             c.variant_b,
             fmt(c.r_diff),
             f"[{fmt(c.ci_low)}, {fmt(c.ci_high)}]",
-            fmt_p(c.p_value, analysis.n_samples),
+            *_p_cells(c, analysis.n_samples),
         ]
         for c in analysis.comparisons
     ]
-    header = ["experiment", "variant a", "variant b", "r(a) - r(b)", "95% CI", "p"]
-    return markdown_table(header, rows)
+    return markdown_table([*TEST_HEADER, *P_HEADER], rows)
 
 
 #: fits.csv columns that state how a fit was made: the report says them once, in prose.
@@ -211,11 +390,33 @@ def _methods(analysis: Analysis) -> str:
         key: int(np.isnan(b.r).sum()) for key, b in analysis.boot.items() if np.isnan(b.r).any()
     }
     likelihoods = sorted({(f.experiment, f.likelihood) for f in analysis.fits.values()})
+    lapse_grid = (
+        f" and the lapse on {LAPSE_GRID.size} values in [0, {LAPSE_GRID[-1]:g}]"
+        if analysis.lapse
+        else ""
+    )
     text = [
         "- Choice: P(one hand) is the variant's choice rule over the costs of its surviving "
         "solutions, with temperature beta fitted by maximum likelihood per variant and "
         f"experiment (beta in [0, {BETA_MAX:g}]; a fit at {BETA_MAX:g} means the data favour "
-        "choosing the cheapest plan almost always).",
+        "choosing the cheapest plan almost always)"
+        + (
+            f", and a lapse fitted in [0, {LAPSE_MAX:g}] (P = (1 - lapse) P_rule + lapse / 2). "
+            "Why a lapse by default, an argument that does not look at the fit: a variant with no "
+            "surviving one-hand (or two-hand) solution predicts exactly 0 (or 1), and its "
+            f"likelihood is then set by the clipping constant {EPS:g}, not by the model. The fits "
+            "with the lapse fixed at 0 are kept (`*_no_lapse` columns)."
+            if analysis.lapse
+            else "; no lapse unless the variant's rule has one (run without the default lapse)."
+        ),
+        "- Comparison: primary is the leave-one-problem-out cross-validated log-likelihood "
+        "(sum over held-out problems of the log-likelihood under a fit to the others, nuisance "
+        "parameter included; no penalty needed) with the CV r; AIC and BIC are secondary. "
+        "Intervals of beta and the lapse are profile-likelihood intervals.",
+        "- Noise ceiling per experiment: the expected r between the true per-problem values and "
+        "data from this many people, sqrt(reliability). "
+        + "; ".join(f"`{e}`: {c.method}, {c.description}" for e, c in analysis.ceilings.items())
+        + ". A lower bound holds whatever the unknown spread of the single ratings.",
         "- Likelihoods: "
         + "; ".join(f"`{e}`: {name}" for e, name in likelihoods)
         + ". binomial = value x n of n people (fractional counts kept); beta = mean rating "
@@ -236,8 +437,11 @@ def _methods(analysis: Analysis) -> str:
         + " "
         f"(numpy default_rng, seed {analysis.seed}), shared by all variants, so comparisons are "
         f"paired; beta refitted in every resample on a grid of {BETA_GRID.size} values "
-        "(relative step about 7%); r weighted by how often a problem was drawn; 95% percentile "
-        "intervals. p = share of resamples in which variant a's r is not above variant b's.",
+        f"(relative step about 7%){lapse_grid}; "
+        "r weighted by how often a problem was drawn; 95% percentile intervals. "
+        f"Tests: {TEST_METHOD}. Identical predictions are not tested.",
+        f"- Small data: flagged below {MIN_PROBLEMS} problems per experiment or when r is "
+        f"undefined in more than {MAX_UNDEFINED_SHARE:.0%} of the resamples.",
     ]
     if nan_samples:
         text.append(
@@ -272,9 +476,14 @@ def write_report(
         write_frame(out / COMPARISONS_CSV, analysis.comparisons_table()),
         write_frame(out / HUMAN_CSV, analysis.human_table()),
         write_frame(out / FITTED_CSV, analysis.predictions_table()),
+        write_frame(out / CEILINGS_CSV, analysis.ceilings_table()),
         save_figure(problem_bars(analysis), out / PROBLEMS_PNG),
         save_figure(scatter_grid(analysis), out / SCATTER_PNG),
     ]
+    protocol = analysis.protocol
+    if protocol is not None and protocol.rows:
+        written.append(write_frame(out / PROTOCOL_CSV, protocol.table()))
+        written.append(write_frame(out / PROTOCOL_TESTS_CSV, protocol.tests_table()))
     plans = dict(plan_figures or {})
     for pid, (_, fig) in plans.items():
         written.append(save_figure(fig, out / PLAN_PNG.format(problem=pid)))
@@ -283,20 +492,55 @@ def write_report(
         COMPARISONS_CSV: "paired bootstrap comparisons",
         HUMAN_CSV: "agreement between experiments",
         FITTED_CSV: "per-problem data, fitted and cross-validated predictions",
+        CEILINGS_CSV: "noise ceiling per experiment and how it was estimated",
+        **(
+            {
+                PROTOCOL_CSV: "the paper's protocol: r per paper variant and experiment",
+                PROTOCOL_TESTS_CSV: "the paper's comparisons as bootstrap tests",
+            }
+            if protocol is not None and protocol.rows
+            else {}
+        ),
         **(extra_files or {}),
     }
     sections = [
         f"# {title}\n\nGenerated by cogmodel; do not edit by hand (re-run to update)."
         + ("\n\n" + "\n".join(f"- {k}: {v}" for k, v in provenance.items()) if provenance else ""),
+        "## Summary\n\n" + summary_markdown(analysis),
+        "## Paper protocol\n\n" + protocol_markdown(protocol, analysis)
+        if protocol is not None and protocol.rows
+        else "## Paper protocol\n\nNone of the paper's four variants was run.",
+        "## Model comparison (cross-validated)\n\nCV log-lik = leave-one-problem-out "
+        "log-likelihood, summed over the held-out problems (higher is better; bold = best per "
+        "experiment); CV r = r of the held-out predictions; r = Pearson correlation of the "
+        "fitted predictions with the data (95% bootstrap percentile CI), beside the "
+        "experiment's noise ceiling; beta and lapse with 95% profile-likelihood intervals; AIC "
+        "secondary.\n\n" + comparison_markdown(analysis),
+        *(
+            [
+                "## Fits without a lapse\n\nThe same variants with the lapse fixed at 0 (a "
+                f"prediction of exactly 0 or 1 is clipped to {EPS:g}, which then decides the "
+                "likelihood):\n\n" + no_lapse_markdown(analysis)
+            ]
+            if analysis.no_lapse
+            else []
+        ),
         "## Data\n\n" + _human_section(analysis),
-        "## Model comparison\n\nr = Pearson correlation of the fitted predictions with the data "
-        "(95% bootstrap CI); CV r = leave-one-problem-out; bold = lowest AIC per experiment.\n\n"
-        + comparison_markdown(analysis),
-        "## Paired comparisons\n\n" + tests_markdown(analysis)
+        "## Paired comparisons\n\nFitted variants, refitted in every resample; "
+        + TEST_METHOD
+        + ".\n\n"
+        + tests_markdown(analysis)
         if analysis.comparisons
         else "## Paired comparisons\n\nNo pair of compared variants was run.",
-        f"## Figures\n\n![Per-problem data and the best variant]({PROBLEMS_PNG})\n\n"
-        f"![Data against each variant]({SCATTER_PNG})"
+        "## Figures\n\n"
+        f"![Per-problem data, the paper's model and the best variant by CV]({PROBLEMS_PNG})\n\n"
+        "Bars: the data per problem with 95% intervals (Wilson score intervals of a share of n "
+        "people; a normal interval of a mean rating when the single ratings are known; none "
+        "otherwise), beside the fitted predictions of the paper's model (`full-efficient`) and "
+        "of the best variant by cross-validated log-likelihood.\n\n"
+        f"![Data against each variant]({SCATTER_PNG})\n\n"
+        "Scatter: data against each variant's fitted prediction, points labelled by problem; "
+        "r with its 95% bootstrap percentile interval."
         + "".join(
             f"\n\n{caption}:\n\n![Plan of problem {pid}]({PLAN_PNG.format(problem=pid)})"
             for pid, (caption, _) in plans.items()
@@ -316,7 +560,7 @@ def write_report(
             if variants
             else []
         ),
-        "## Per-problem predictions (fitted beta)\n\n" + _per_problem_tables(analysis),
+        "## Per-problem predictions (fitted)\n\n" + _per_problem_tables(analysis),
     ]
     if notes:
         sections.append("## Notes from the run\n\n" + "\n".join(f"- {n}" for n in notes))
