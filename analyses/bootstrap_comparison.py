@@ -3,8 +3,9 @@
     python analyses/bootstrap_comparison.py full-efficient symbolic [--samples 10000] [--seed 0]
         [--problems FILE] [--data FILE] [--jobs N]
 
-p is the share of bootstrap samples in which the first variant's r is not above the second's
-(the paper's direct hypothesis test), both refitted on the very same resamples.
+Both variants are refitted on the very same resamples; the p-values are those of
+:func:`cogmodel.fitting.difference_test` (the centred bootstrap test, two- and one-sided, and the
+percentile p, the share of resamples in which the first variant's r is not above the second's).
 """
 
 from __future__ import annotations

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -133,3 +136,17 @@ def test_split_half_and_the_rating_bound():
     obs = Observations("online", "rating", tuple(range(34)), ratings.mean(0), np.full(34, 40.0))
     bound = noise_ceiling(obs)
     assert bound.lower_bound and bound.r <= math.sqrt(true_rel) + 1e-9
+
+
+def test_the_noise_ceiling_script_prints_both_paper_experiments():
+    root = Path(__file__).resolve().parents[1]
+    out = subprocess.run(
+        [sys.executable, str(root / "analyses" / "noise_ceiling.py")],
+        capture_output=True,
+        text=True,
+        check=True,
+        cwd=root,
+        env={"PYTHONPATH": str(root), "PATH": "/usr/bin:/bin"},
+    ).stdout
+    assert "physical" in out and "binomial" in out
+    assert "mental" in out and "ceiling r >= " in out  # the ratings' ceiling is a lower bound

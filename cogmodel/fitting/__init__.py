@@ -14,7 +14,9 @@ Any declared parameters can be fitted, the rest fixed at the variant's values:
 
 The pieces are usable alone: :func:`make_spec` + :func:`fit` (one ML fit with a statsmodels
 results object), :func:`cross_validate` (leave one problem out), :func:`draw` + :func:`refit`
-(bootstrap), :func:`compare` (paired test).
+(bootstrap), :func:`compare` and :func:`difference_test` (paired tests of a difference in r),
+:func:`paper_protocol` (the paper's own protocol: beta = 1, no lapse, r and its tests) and
+:func:`noise_ceiling` (the highest r the data allow).
 """
 
 from cogmodel.fitting.analysis import (
@@ -31,13 +33,16 @@ from cogmodel.fitting.analysis import (
 from cogmodel.fitting.bootstrap import (
     BootstrapFit,
     Comparison,
+    DifferenceTest,
     Resamples,
     compare,
+    difference_test,
     draw,
     human_r,
     percentile_ci,
     refit,
 )
+from cogmodel.fitting.ceiling import NoiseCeiling, noise_ceiling
 from cogmodel.fitting.data import Observations, experiments
 from cogmodel.fitting.fit import (
     BETA_GRID,
@@ -56,6 +61,7 @@ from cogmodel.fitting.fit import (
 )
 from cogmodel.fitting.likelihood import EPS, METHODS, BetaMean, Binomial, Gaussian, likelihood_for
 from cogmodel.fitting.profile import Profile, profile, profile_interval
+from cogmodel.fitting.protocol import PAPER_CLAIMS, PaperProtocol, paper_protocol
 
 __all__ = [
     "BETA_GRID",
@@ -65,6 +71,7 @@ __all__ = [
     "EPS",
     "FIT_COLUMNS",
     "METHODS",
+    "PAPER_CLAIMS",
     "Analysis",
     "BetaMean",
     "Binomial",
@@ -72,11 +79,14 @@ __all__ = [
     "ChoiceModel",
     "Comparison",
     "CrossValidation",
+    "DifferenceTest",
     "Fit",
     "FitSpec",
     "Gaussian",
     "HumanAgreement",
+    "NoiseCeiling",
     "Observations",
+    "PaperProtocol",
     "Predictions",
     "Profile",
     "Resamples",
@@ -85,6 +95,7 @@ __all__ = [
     "compare",
     "comparison_pairs",
     "cross_validate",
+    "difference_test",
     "draw",
     "experiments",
     "fit",
@@ -92,6 +103,8 @@ __all__ = [
     "human_r",
     "likelihood_for",
     "make_spec",
+    "noise_ceiling",
+    "paper_protocol",
     "pearson_r",
     "percentile_ci",
     "profile",

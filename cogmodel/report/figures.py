@@ -148,8 +148,8 @@ def scatter_grid(analysis: Analysis) -> Figure:
 
 def illustrated_problems(analysis: Analysis, n: int = 3) -> tuple[int, ...]:
     """Problems worth drawing: the best, the median and the worst fitted (first experiment's best
-    variant, by absolute residual; ties broken by problem id)."""
-    best = analysis.best(next(iter(analysis.experiments)))
+    variant by CV log-likelihood, by absolute residual; ties broken by problem id)."""
+    best = analysis.best_cv(next(iter(analysis.experiments)))
     residual = np.abs(best.predicted - best.observed)
     order = sorted(range(len(best.problems)), key=lambda j: (residual[j], best.problems[j]))
     if len(order) <= n:
@@ -174,10 +174,10 @@ def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[PlanOutcom
 def plan_drawings(
     run: ModelRun, analysis: Analysis, problem_set: ProblemSet, n: int = 3
 ) -> dict[int, tuple[str, Figure]]:
-    """Keyframe drawings (the geometric solver's motion) of the best variant's cheapest plan for
-    :func:`illustrated_problems`; problem id -> (caption, figure)."""
+    """Keyframe drawings (the geometric solver's motion) of the cheapest plan of the best variant
+    by CV log-likelihood for :func:`illustrated_problems`; problem id -> (caption, figure)."""
     first = next(iter(analysis.experiments))
-    best = analysis.best(first)
+    best = analysis.best_cv(first)
     out: dict[int, tuple[str, Figure]] = {}
     for pid in illustrated_problems(analysis, n):
         found = cheapest_plan(run, best.variant, pid)
