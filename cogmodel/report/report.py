@@ -156,7 +156,7 @@ def protocol_markdown(protocol: PaperProtocol, analysis: Analysis) -> str:
     exps = list(analysis.experiments)
     header = ["variant"]
     for e in exps:
-        header += [f"{e}: r [95% CI]", f"{e}: paper r"]
+        header += [f"{e}: r [95% CI]{_ceiling_note(analysis, e)}", f"{e}: paper r"]
     rows = []
     for v in dict.fromkeys(r.variant for r in protocol.rows):
         row = [v]
