@@ -21,6 +21,7 @@ COMMANDS: tuple[str, ...] = (
     "reproduce",
     "predict",
     "motion",
+    "multiverse",
 )
 
 

@@ -1,0 +1,563 @@
+"""A specification curve (Simonsohn, Simmons & Nelson 2020, Nature Human Behaviour) over the
+modelling choices the paper leaves open, and whether its claims survive them.
+
+A :class:`Specification` is one answer to every open choice: the Fix rule, the plan-set bound,
+the choice rule, the temperature (beta = 1, the paper's formula, or fitted), the lapse (none or
+fitted), the physics engine and its stability threshold. :func:`grid` is their product minus
+the combinations that mean nothing (a threshold without physics: :data:`EXCLUDED` says which and
+:func:`excluded` counts them). Each specification turns the paper's four variants
+(:data:`~cogmodel.model.variants.PAPER_VARIANTS`) into its own by swapping their parts
+(:data:`PART_SWAPS`; the symbolic variants keep their "no physics"), and :func:`run` fits each one
+to each experiment, cross-validates it (leave one problem out), bootstraps it on one shared set of
+resamples, and tests the paper's claims (:data:`CLAIMS`) with the paired bootstrap.
+
+Variants that several specifications share (the symbolic ones do not depend on the physics) are
+predicted and fitted once. Predictions go through :func:`~cogmodel.model.predict.run_model` and
+its disk cache, so a second run costs only the fits.
+
+Extension point: a new physics (the probabilistic one) is one more entry in :data:`ENGINES`
+(and, if it is not a :class:`~cogmodel.model.parts.Physics` with an engine, a new branch in
+:func:`swap_physics`); a new open choice is one more field of :class:`Specification`, one more
+entry of :data:`CHOICES` and, if it is a part, one more entry of :data:`PART_SWAPS`.
+"""
+
+from __future__ import annotations
+
+import itertools
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, fields, replace
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from tqdm.auto import tqdm
+
+from cogmodel.errors import CogmodelError
+from cogmodel.fileio import atomic_write, save_figure, write_rows
+from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
+from cogmodel.fitting.data import Observations, experiments
+from cogmodel.fitting.fit import cross_validate, fit, make_spec
+from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
+from cogmodel.model.parts import Physics
+from cogmodel.model.predict import ModelRun, run_model
+from cogmodel.model.variants import PAPER_VARIANTS, PRESETS, Variant
+from cogmodel.physics import DART, PYMUNK, Engine
+from cogmodel.scene import Problem
+
+#: The engines of the physics choice, by the label the outputs use ("none": no physics check).
+#: The probabilistic physics joins here.
+ENGINES: dict[str, Engine | None] = {"none": None, "dart": DART, "pymunk": PYMUNK}
+#: The choice rules, by label.
+RULES: dict[str, type[ChoiceRule]] = {"sum": SumRule, "mean": MeanRule}
+
+#: Every open choice and its options, in the order of :class:`Specification`'s fields. The first
+#: option of each is not privileged; the paper's own specification is :data:`PAPER`.
+CHOICES: dict[str, tuple[object, ...]] = {
+    "fix_rule": ("final", "relative"),
+    "max_extra_moves": (0, 2, 4),
+    "choice_rule": tuple(RULES),
+    "temperature": ("fixed", "fitted"),
+    "lapse_rate": ("none", "fitted"),
+    "physics": tuple(ENGINES),
+    "threshold": (0.05, 0.1, 0.2),
+}
+#: The combinations that mean nothing, and why: they are left out of :func:`grid` (and counted).
+EXCLUDED = {
+    "physics none with a threshold other than 0.1": (
+        "without a physics check the stability threshold is never read, so its three values "
+        "would be one specification three times; it is kept once, at the default 0.1"
+    ),
+}
+
+
+@dataclass(frozen=True)
+class Specification:
+    """One answer to every open choice (see :data:`CHOICES` for the options).
+
+    ``temperature``: beta ``fixed`` at 1 (the paper's formula, which has none) or ``fitted``;
+    ``lapse_rate``: ``none`` or ``fitted`` (in [0, 0.99]); ``threshold``: the stability
+    threshold (J) of the physics check (never read without physics: kept at the default 0.1).
+    """
+
+    fix_rule: str = "final"
+    max_extra_moves: int = 2
+    choice_rule: str = "sum"
+    temperature: str = "fixed"
+    lapse_rate: str = "none"
+    physics: str = "dart"
+    threshold: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if value not in CHOICES[f.name]:
+                raise CogmodelError(
+                    f"specification {f.name}: {value!r} is not one of {CHOICES[f.name]}"
+                )
+
+    @property
+    def label(self) -> str:
+        """A compact name, ``final/2/sum/beta-fixed/lapse-none/dart@0.1``."""
+        physics = f"{self.physics}@{self.threshold:g}" if self.has_physics else self.physics
+        return (
+            f"{self.fix_rule}/{self.max_extra_moves}/{self.choice_rule}/beta-{self.temperature}/"
+            f"lapse-{self.lapse_rate}/{physics}"
+        )
+
+    @property
+    def has_physics(self) -> bool:
+        return self.physics != "none"
+
+    @property
+    def free(self) -> tuple[str, ...]:
+        """The fitted parameters (none: the paper's formula as it stands)."""
+        return (("beta",) if self.temperature == "fitted" else ()) + (
+            ("lapse",) if self.lapse_rate == "fitted" else ()
+        )
+
+    def variant(self, base: Variant) -> Variant:
+        """``base`` (a paper variant) under this specification: its parts swapped."""
+        parts = {part: swap(base, self) for part, swap in PART_SWAPS}
+        return base.swap(f"{base.name}[{self.label}]", **parts)
+
+
+def swap_plan_set(base: Variant, spec: Specification) -> object:
+    return replace(base.plan_set, fix_rule=spec.fix_rule, max_extra_moves=spec.max_extra_moves)
+
+
+def swap_physics(base: Variant, spec: Specification) -> object:
+    """The symbolic variants take no physics; the others take the specification's."""
+    if base.physics.engine is None:
+        return base.physics
+    stability = replace(base.physics.stability, threshold=spec.threshold)
+    return Physics(ENGINES[spec.physics], stability)
+
+
+def swap_choice(base: Variant, spec: Specification) -> object:
+    """The specification's rule at beta 1 and lapse 0 (the fit frees them if it says so)."""
+    return RULES[spec.choice_rule]()
+
+
+#: How a specification changes a paper variant: (part, the part it gets), applied in order.
+PART_SWAPS: tuple[tuple[str, Callable[[Variant, Specification], object]], ...] = (
+    ("plan_set", swap_plan_set),
+    ("physics", swap_physics),
+    ("choice", swap_choice),
+)
+
+#: The paper's own specification.
+PAPER = Specification()
+
+
+def meaningful(spec: Specification) -> bool:
+    """False for a combination :data:`EXCLUDED` leaves out."""
+    return spec.has_physics or spec.threshold == PAPER.threshold
+
+
+def product() -> list[Specification]:
+    """Every combination of options, meaningful or not."""
+    return [Specification(*values) for values in itertools.product(*CHOICES.values())]
+
+
+def grid(only: Mapping[str, Sequence[object]] | None = None) -> list[Specification]:
+    """The meaningful specifications (optionally only those whose choices are among ``only``)."""
+    specs = [s for s in product() if meaningful(s)]
+    for name, allowed in (only or {}).items():
+        if name not in CHOICES:
+            raise CogmodelError(f"--only: unknown choice {name!r}; choices: {', '.join(CHOICES)}")
+        bad = [v for v in allowed if v not in CHOICES[name]]
+        if bad:
+            raise CogmodelError(f"--only {name}: {bad} not among {CHOICES[name]}")
+        specs = [s for s in specs if getattr(s, name) in allowed]
+    return specs
+
+
+def excluded() -> int:
+    """How many combinations of the full product :func:`grid` leaves out."""
+    return sum(not meaningful(s) for s in product())
+
+
+#: A small subset for tests and CI: the paper's plan set at bound 0, both temperatures, no lapse,
+#: with and without physics (the sum rule; the mean rule at beta fitted).
+QUICK: tuple[Specification, ...] = (
+    Specification(max_extra_moves=0, physics="none"),
+    Specification(max_extra_moves=0, physics="dart"),
+    Specification(max_extra_moves=0, physics="dart", temperature="fitted"),
+    Specification(max_extra_moves=0, physics="none", temperature="fitted", choice_rule="mean"),
+)
+
+
+def select(
+    only: Mapping[str, Sequence[object]] | None = None, quick: bool = False
+) -> list[Specification]:
+    """The specifications to run: the grid (or :data:`QUICK`), narrowed by ``only``."""
+    specs = grid(only)
+    if quick:
+        chosen = set(specs)
+        specs = [s for s in QUICK if s in chosen]
+    if not specs:
+        raise CogmodelError("no specification matches --only / --quick")
+    return specs
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One of the paper's claims: variant ``a`` correlates better than ``b`` in experiment
+    ``role`` (1 or 2; see :func:`experiment_roles`)."""
+
+    name: str
+    role: int
+    a: str
+    b: str
+
+
+#: The paper's claims: Exp 2 (``mental``) for the efficiency and physics claims, Exp 1
+#: (``physical``) for "physics is needed".
+CLAIMS: tuple[Claim, ...] = (
+    Claim("Exp 2: full-efficient > symbolic-efficient", 2, "full-efficient", "symbolic-efficient"),
+    Claim("Exp 2: full-efficient > symbolic", 2, "full-efficient", "symbolic"),
+    Claim("Exp 2: full-efficient > full", 2, "full-efficient", "full"),
+    Claim(
+        "Exp 1: physics needed (full-efficient > symbolic-efficient)",
+        1,
+        "full-efficient",
+        "symbolic-efficient",
+    ),
+)
+#: The paper's experiments by role.
+PAPER_EXPERIMENTS = {1: "physical", 2: "mental"}
+
+
+def experiment_roles(names: Sequence[str]) -> dict[int, str]:
+    """Which experiment of the data plays Exp 1 and which Exp 2: the paper's names when the data
+    has them, else the experiments in file order (a one-experiment file has only Exp 1)."""
+    if set(PAPER_EXPERIMENTS.values()) <= set(names):
+        return dict(PAPER_EXPERIMENTS)
+    return {i + 1: name for i, name in enumerate(names[:2])}
+
+
+def claim_p(comparison: Comparison) -> float:
+    """The claim's bootstrap p: the one place that reads it (today ``p_value``, the share of
+    resamples in which a's r is not above b's; switch here to a one-sided p when ``compare``
+    reports one)."""
+    return comparison.p_value
+
+
+CSV_COLUMNS = (
+    *CHOICES,
+    "specification",
+    "variant",
+    "experiment",
+    "cv_r",
+    "r",
+    "beta",
+    "lapse",
+    "claim",
+    "difference",
+    "cv_difference",
+    "p",
+)
+CSV = "specifications.csv"
+MARKDOWN = "specifications.md"
+FIGURE = "fig_specifications.png"
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """One variant under one specification on one experiment."""
+
+    cv_r: float
+    r: float
+    beta: float
+    lapse: float
+    boot: BootstrapFit
+
+
+@dataclass(frozen=True)
+class ClaimResult:
+    """A claim's test under one specification: the difference in r (a - b), in CV r, and p."""
+
+    claim: Claim
+    experiment: str
+    spec: Specification
+    difference: float
+    cv_difference: float
+    p: float
+
+    @property
+    def holds(self) -> bool:
+        return bool(self.difference > 0)
+
+
+@dataclass(frozen=True, eq=False)
+class Multiverse:
+    """Every specification's estimates and claim tests, and how the run went."""
+
+    specifications: tuple[Specification, ...]
+    estimates: dict[tuple[Specification, str, str], Estimate]
+    claims: tuple[ClaimResult, ...]
+    run: ModelRun
+    n_samples: int
+    seed: int
+    seconds: dict[str, float]
+
+    def rows(self) -> list[dict[str, object]]:
+        """specifications.csv: one row per specification, variant and experiment; a claim's
+        difference and p sit on the row of its variant b."""
+        by_row = {(c.spec, c.claim.b, c.experiment): c for c in self.claims}
+        out = []
+        for (spec, variant, exp), e in self.estimates.items():
+            c = by_row.get((spec, variant, exp))
+            out.append(
+                asdict(spec)
+                | {"threshold": spec.threshold if spec.has_physics else ""}
+                | {
+                    "specification": spec.label,
+                    "variant": variant,
+                    "experiment": exp,
+                    "cv_r": e.cv_r,
+                    "r": e.r,
+                    "beta": e.beta,
+                    "lapse": e.lapse,
+                    "claim": "" if c is None else c.claim.name,
+                    "difference": "" if c is None else c.difference,
+                    "cv_difference": "" if c is None else c.cv_difference,
+                    "p": "" if c is None else c.p,
+                }
+            )
+        return out
+
+    def sentences(self) -> list[str]:
+        """One sentence per claim: in how many specifications it holds, and at p < .05."""
+        out = []
+        for claim in CLAIMS:
+            mine = [c for c in self.claims if c.claim == claim]
+            if not mine:
+                continue
+            k = sum(c.holds for c in mine)
+            m = sum(c.holds and c.p < 0.05 for c in mine)
+            exp = mine[0].experiment
+            out.append(
+                f"{claim.name} (`{exp}`): holds in {k} of {len(mine)} specifications "
+                f"(p < .05 in {m})."
+            )
+        return out
+
+
+def _paper_variants() -> list[Variant]:
+    return [PRESETS[name] for name in PAPER_VARIANTS]
+
+
+def run(
+    problems: Sequence[Problem],
+    data: pd.DataFrame,
+    specifications: Sequence[Specification],
+    *,
+    n_samples: int = 1000,
+    seed: int = 0,
+    cache_dir: Path | str | None = None,
+    n_jobs: int = 1,
+    progress: bool = False,
+) -> Multiverse:
+    """Predict, fit, cross-validate and bootstrap every specification's four paper variants on
+    every experiment of ``data`` (a :func:`~cogmodel.humandata.load_human_data` frame), and test
+    the claims whose experiment is in it. One set of resamples serves every comparison."""
+    if not specifications:
+        raise CogmodelError("no specifications to run")
+    t0 = time.perf_counter()
+    c0 = time.process_time()
+    per_spec = {s: {b.name: s.variant(b) for b in _paper_variants()} for s in specifications}
+    # variants equal in every part (the symbolic ones across physics) are predicted once
+    unique: dict[Variant, Variant] = {}
+    for variants in per_spec.values():
+        for v in variants.values():
+            unique.setdefault(v, v)
+    model = run_model(problems, list(unique.values()), cache_dir=cache_dir, n_jobs=n_jobs)
+    t1 = time.perf_counter()
+    exps: dict[str, Observations] = experiments(data)
+    roles = experiment_roles(list(exps))
+    samples = draw(exps, n_samples=n_samples, seed=seed)
+    fitted: dict[tuple[Variant, tuple[str, ...], str], Estimate] = {}
+
+    def estimate(v: Variant, free: tuple[str, ...], exp: str) -> Estimate:
+        key = (v, free, exp)
+        if key not in fitted:
+            spec = make_spec(model.predictions[unique[v].name], exps[exp], free=free)
+            f = fit(spec, intervals=False)
+            lapse = f.params.get("lapse", 0.0)
+            cv = cross_validate(spec)
+            fitted[key] = Estimate(cv.r, f.r, f.beta, lapse, refit(spec, samples))
+        return fitted[key]
+
+    estimates: dict[tuple[Specification, str, str], Estimate] = {}
+    claims: list[ClaimResult] = []
+    for s in tqdm(specifications, desc="specifications", disable=not progress):
+        for name, v in per_spec[s].items():
+            for exp in exps:
+                estimates[s, name, exp] = estimate(v, s.free, exp)
+        for claim in CLAIMS:
+            if claim.role not in roles:
+                continue
+            exp = roles[claim.role]
+            a, b = estimates[s, claim.a, exp], estimates[s, claim.b, exp]
+            test = compare(a.boot, b.boot, a.r, b.r)
+            claims.append(ClaimResult(claim, exp, s, test.r_diff, a.cv_r - b.cv_r, claim_p(test)))
+    t2 = time.perf_counter()
+    seconds = {
+        "predictions": t1 - t0,
+        "fits": t2 - t1,
+        "cpu (this process)": time.process_time() - c0,
+    }
+    return Multiverse(
+        tuple(specifications), estimates, tuple(claims), model, n_samples, seed, seconds
+    )
+
+
+def plan_counts(result: Multiverse) -> dict[str, int]:
+    """Plans per plan set (fix rule, bound, which), summed over problems."""
+    counts: dict[str, int] = {}
+    for outcomes in result.run.outcomes.values():
+        seen = set()
+        for (ps, _), plans in outcomes.items():
+            if ps in seen:
+                continue
+            seen.add(ps)
+            key = f"{ps.which}, fix {ps.fix_rule}, bound {ps.max_extra_moves}"
+            counts[key] = counts.get(key, 0) + len(plans)
+    return dict(sorted(counts.items()))
+
+
+def _format(value: float) -> str:
+    return "n/a" if not np.isfinite(value) else f"{value:+.3f}"
+
+
+def markdown(result: Multiverse, command: str = "") -> str:
+    """specifications.md: the grid, one sentence per claim, how the run went, and every
+    specification with its claims' differences and p."""
+    n_product = len(product())
+    lines = [
+        "# Specification curve",
+        "",
+        "The paper's claims under every combination of the modelling choices it leaves open "
+        "(Simonsohn, Simmons & Nelson 2020). Each specification's four paper variants are fitted "
+        "to each experiment (beta = 1 and no lapse is the paper's formula, with nothing fitted), "
+        "cross-validated (leave one problem out) and bootstrapped "
+        f"({result.n_samples} paired resamples, seed {result.seed}); a claim holds when "
+        "full-efficient's r exceeds the other variant's, and p is the share of resamples in "
+        "which it does not.",
+        "",
+        "## Claims",
+        "",
+        *[f"- {s}" for s in result.sentences()],
+        "",
+        "## The grid",
+        "",
+        *[f"- `{name}`: {', '.join(map(str, opts))}" for name, opts in CHOICES.items()],
+        "",
+        f"The product has {n_product} combinations; {excluded()} are left out as meaningless:",
+        *[f"- {what}: {why}." for what, why in EXCLUDED.items()],
+        "",
+        f"This run: {len(result.specifications)} of the {n_product - excluded()} meaningful "
+        "specifications.",
+        "",
+        "## The run",
+        "",
+    ]
+    if command:
+        lines += [f"- command: `{command}`"]
+    lines += [f"- plans ({k}): {n}" for k, n in plan_counts(result).items()]
+    incomplete = result.run.incomplete_searches
+    if incomplete:
+        bounded = sorted(
+            {
+                f"problem {p} ({ps.which}, fix {ps.fix_rule}, bound {ps.max_extra_moves})"
+                for p, ps in incomplete
+            }
+        )
+        lines += [
+            "- searches that ran out of the planner's budget (partial plan sets, kept and "
+            f"bounded by the budget): {'; '.join(bounded)}"
+        ]
+    for name, ids in result.run.unsolved.items():
+        lines += [f"- `{name}`: no surviving solution for problem(s) {', '.join(map(str, ids))}"]
+    lines += ["", f"![specification curve]({FIGURE})", "", "## Every specification", ""]
+    header = ["specification", *(c.name for c in CLAIMS)]
+    lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    by = {(c.spec, c.claim): c for c in result.claims}
+    for s in result.specifications:
+        cells = [f"`{s.label}`"]
+        for claim in CLAIMS:
+            c = by.get((s, claim))
+            cells.append("" if c is None else f"{_format(c.difference)} (p {c.p:.3f})")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _shows(spec: Specification, name: str, option: object) -> bool:
+    """Whether the figure marks ``option`` of choice ``name`` for ``spec`` (no threshold is
+    marked without physics: it is never read)."""
+    if name == "threshold" and not spec.has_physics:
+        return False
+    return getattr(spec, name) == option
+
+
+def figure(result: Multiverse):  # -> matplotlib Figure
+    """The specification curve per claim: sorted differences in r (filled: p < .05) above the
+    indicators of each specification's choices, as in Simonsohn et al. (2020), Fig. 2."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    claims = [c for c in CLAIMS if any(r.claim == c for r in result.claims)]
+    options = [(name, opt) for name, opts in CHOICES.items() for opt in opts]
+    fig, axes = plt.subplots(
+        2,
+        max(len(claims), 1),
+        figsize=(4.2 * max(len(claims), 1), 7.5),
+        gridspec_kw={"height_ratios": [1, 1.6]},
+        squeeze=False,
+        sharey="row",
+    )
+    for j, claim in enumerate(claims):
+        mine = sorted(
+            (r for r in result.claims if r.claim == claim),
+            key=lambda r: (np.nan_to_num(r.difference, nan=-np.inf), r.spec.label),
+        )
+        x = np.arange(len(mine))
+        d = np.array([r.difference for r in mine], dtype=float)
+        sig = np.array([r.p < 0.05 for r in mine])
+        top, bottom = axes[0, j], axes[1, j]
+        top.axhline(0.0, color="grey", lw=0.8)
+        top.scatter(x[sig], d[sig], s=12, color="black", label="p < .05")
+        top.scatter(x[~sig], d[~sig], s=12, facecolors="none", edgecolors="black", label="p ≥ .05")
+        top.set_title(claim.name, fontsize=9)
+        top.set_xticks([])
+        if j == 0:
+            top.set_ylabel("difference in r (a - b)")
+            top.legend(fontsize=7, loc="upper left")
+        for i, (name, opt) in enumerate(options):
+            on = np.array([_shows(r.spec, name, opt) for r in mine], dtype=bool)
+            bottom.scatter(x[on], np.full(on.sum(), i), s=25, lw=0.8, color="black", marker="|")
+        bottom.set_yticks(range(len(options)), [f"{n} = {o}" for n, o in options], fontsize=7)
+        bottom.set_xlabel("specifications, sorted by the difference")
+        bottom.set_xticks([])
+    axes[1, 0].invert_yaxis()  # the rows shared: the first choice on top
+    fig.tight_layout()
+    return fig
+
+
+def write(result: Multiverse, out: Path | str, command: str = "") -> list[Path]:
+    """specifications.csv, specifications.md and the figure, in ``out``."""
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    written = [write_rows(out / CSV, CSV_COLUMNS, result.rows())]
+    fig = figure(result)
+    try:
+        written.append(save_figure(fig, out / FIGURE))
+    finally:
+        plt.close(fig)
+    written.append(atomic_write(out / MARKDOWN, markdown(result, command)))
+    return written

@@ -1,0 +1,110 @@
+"""The specification curve: its grid, its part swaps, and `cogmodel multiverse --quick`."""
+
+from __future__ import annotations
+
+import itertools
+from collections import Counter
+
+import pandas as pd
+import pytest
+from test_reproduce import PROBLEMS, participant_data
+
+from cogmodel import multiverse as mv
+from cogmodel.cli import main
+from cogmodel.errors import CogmodelError
+from cogmodel.variants import DART, FULL_EFFICIENT, NO_PHYSICS, PYMUNK, SYMBOLIC, MeanRule
+
+
+@pytest.fixture
+def experiment(tmp_path):
+    """The tiny generated experiment of test_reproduce (6 problems, a lab and an online one)."""
+    problems = tmp_path / "tiny.toml"
+    problems.write_text(PROBLEMS)
+    data = tmp_path / "tiny.csv"
+    participant_data().to_csv(data, index=False)
+    return problems, data, tmp_path
+
+
+def test_the_grid_is_every_meaningful_combination_exactly_once():
+    specs = mv.grid()
+    assert len(specs) == len(set(specs))
+    keys = Counter(tuple(getattr(s, n) for n in mv.CHOICES) for s in specs)
+    assert max(keys.values()) == 1
+    n_product = 1
+    for options in mv.CHOICES.values():
+        n_product *= len(options)
+    # the only meaningless combinations: a threshold other than the default without physics
+    without_physics = n_product // len(mv.CHOICES["physics"])
+    dropped = without_physics - without_physics // len(mv.CHOICES["threshold"])
+    assert mv.excluded() == dropped == 96
+    assert len(specs) == n_product - dropped == 336
+    for values in itertools.product(*mv.CHOICES.values()):
+        spec = mv.Specification(*values)
+        expected = spec.physics != "none" or spec.threshold == 0.1
+        assert (spec in set(specs)) == expected, spec
+    labels = [s.label for s in specs]
+    assert len(set(labels)) == len(labels)  # labels name the variants: they must not collide
+    assert mv.PAPER in set(specs)
+
+
+def test_only_and_bad_options():
+    part = mv.grid({"fix_rule": ["final"], "max_extra_moves": [0, 2]})
+    assert len(part) == 336 // 2 // 3 * 2
+    assert {s.max_extra_moves for s in part} == {0, 2}
+    with pytest.raises(CogmodelError, match="max_extra_moves"):
+        mv.Specification(max_extra_moves=3)
+    with pytest.raises(CogmodelError, match="unknown choice"):
+        mv.grid({"engine": ["dart"]})
+
+
+def test_a_specification_swaps_the_parts_of_the_paper_variants():
+    spec = mv.Specification(
+        fix_rule="relative", max_extra_moves=0, choice_rule="mean", physics="pymunk", threshold=0.2
+    )
+    full = spec.variant(FULL_EFFICIENT)
+    assert full.physics.engine is PYMUNK and full.physics.stability.threshold == 0.2
+    assert full.plan_set.fix_rule == "relative" and full.plan_set.max_extra_moves == 0
+    assert full.plan_set.which == "efficient" and full.cost == FULL_EFFICIENT.cost
+    assert full.choice == MeanRule()
+    symbolic = spec.variant(SYMBOLIC)
+    assert symbolic.physics == NO_PHYSICS  # the symbolic variants take no physics
+    # hence equal across physics and thresholds: predicted and fitted once
+    assert symbolic == mv.Specification(
+        fix_rule="relative", max_extra_moves=0, choice_rule="mean", physics="dart"
+    ).variant(SYMBOLIC)
+    assert mv.Specification(physics="none").variant(FULL_EFFICIENT).physics == NO_PHYSICS
+    assert mv.PAPER.variant(FULL_EFFICIENT).physics.engine is DART
+    assert mv.Specification(temperature="fitted", lapse_rate="fitted").free == ("beta", "lapse")
+    assert mv.PAPER.free == ()
+
+
+def test_experiment_roles():
+    assert mv.experiment_roles(["mental", "physical"]) == {1: "physical", 2: "mental"}
+    assert mv.experiment_roles(["lab", "online"]) == {1: "lab", 2: "online"}
+    assert mv.experiment_roles(["lab"]) == {1: "lab"}
+
+
+def test_quick_multiverse_end_to_end(experiment):
+    problems, data, tmp = experiment
+    out = tmp / "out"
+    args = ["multiverse", "--problems", str(problems), "--data", str(data), "--out", str(out)]
+    args += ["--cache-dir", str(tmp / "cache"), "--samples", "100", "--quick", "--no-progress"]
+    assert main(args) == 0
+    table = pd.read_csv(out / "specifications.csv", keep_default_na=False)
+    assert list(table.columns) == list(mv.CSV_COLUMNS)
+    n_specs = len(mv.QUICK)
+    assert len(table) == n_specs * 4 * 2  # specification x paper variant x experiment
+    assert set(table["experiment"]) == {"lab", "online"}
+    # with nothing fitted (beta = 1, no lapse) the cross-validated r is the r
+    paper = table[(table["temperature"] == "fixed") & (table["lapse_rate"] == "none")]
+    assert (paper["cv_r"] == paper["r"]).all() and (paper["beta"] == 1.0).all()
+    claims = table[table["claim"] != ""]
+    assert len(claims) == n_specs * len(mv.CLAIMS)
+    assert set(claims["variant"]) == {c.b for c in mv.CLAIMS}
+    assert claims["p"].astype(float).between(0, 1).all()
+    report = (out / "specifications.md").read_text()
+    for claim in mv.CLAIMS:
+        assert f"{claim.name} (`{'online' if claim.role == 2 else 'lab'}`): holds in " in report
+    assert f"of {n_specs} specifications" in report
+    assert all(f"`{s.label}`" in report for s in mv.QUICK)  # every specification reported
+    assert (out / "fig_specifications.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
