@@ -108,3 +108,17 @@ def test_quick_multiverse_end_to_end(experiment):
     assert f"of {n_specs} specifications" in report
     assert all(f"`{s.label}`" in report for s in mv.QUICK)  # every specification reported
     assert (out / "fig_specifications.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+@pytest.mark.parametrize(
+    ("only", "message"),
+    [("engine=dart", "CHOICE one of"), ("max_extra_moves=two", "must be int"), ("physics=ode", "")],
+)
+def test_a_bad_only_is_one_line_before_computing(experiment, capsys, only, message):
+    problems, data, tmp = experiment
+    args = ["multiverse", "--problems", str(problems), "--data", str(data)]
+    args += ["--out", str(tmp / "out"), "--cache-dir", str(tmp / "cache"), "--only", only]
+    assert main(args) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("cogmodel: error: --only") and message in err and "\n" not in err
+    assert not (tmp / "out").exists() and not (tmp / "cache").exists()
