@@ -29,6 +29,7 @@ COMMANDS: tuple[str, ...] = (
     "reproduce",
     "predict",
     "motion",
+    "multiverse",
 )
 _COMMANDS_DIR = Path(__file__).resolve().parent / "commands"
 
