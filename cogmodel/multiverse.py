@@ -238,10 +238,10 @@ def experiment_roles(names: Sequence[str]) -> dict[int, str]:
 
 
 def claim_p(comparison: Comparison) -> float:
-    """The claim's bootstrap p: the one place that reads it (today ``p_value``, the share of
-    resamples in which a's r is not above b's; switch here to a one-sided p when ``compare``
-    reports one)."""
-    return comparison.p_value
+    """The claim's bootstrap p: the one-sided p of the test centred at the observed difference
+    (claims are directional: a above b; see :func:`cogmodel.fitting.bootstrap.difference_test`).
+    Identical predictions are no test: NaN."""
+    return float("nan") if comparison.identical else comparison.p_one_sided
 
 
 CSV_COLUMNS = (
