@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: setup reproduce test test-slow lint bench clean-cache
+.PHONY: setup reproduce test test-slow lint bench multiverse clean-cache
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -31,6 +31,10 @@ test-slow: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff format --check cogmodel tests benchmarks analyses
 	$(BIN)/ruff check cogmodel tests benchmarks analyses
+
+# The specification curve over the paper's open choices (long: see README).
+multiverse: $(STAMP)
+	nice -n 10 $(BIN)/cogmodel multiverse --jobs 2
 
 bench: $(STAMP)
 	for b in benchmarks/bench_*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
