@@ -284,10 +284,12 @@ class ClaimResult:
     difference: float
     cv_difference: float
     p: float
+    #: The two variants predict alike here (their difference is rounding): no test, no claim.
+    identical: bool = False
 
     @property
     def holds(self) -> bool:
-        return bool(self.difference > 0)
+        return not self.identical and bool(self.difference > 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -337,10 +339,12 @@ class Multiverse:
                 continue
             k = sum(c.holds for c in mine)
             m = sum(c.holds and c.p < 0.05 for c in mine)
+            ties = sum(c.identical for c in mine)
             exp = mine[0].experiment
+            same = f"; in {ties} the two predict alike" if ties else ""
             out.append(
                 f"{claim.name} (`{exp}`): holds in {k} of {len(mine)} specifications "
-                f"(p < .05 in {m})."
+                f"(p < .05 in {m}{same})."
             )
         return out
 
@@ -402,7 +406,11 @@ def run(
             exp = roles[claim.role]
             a, b = estimates[s, claim.a, exp], estimates[s, claim.b, exp]
             test = compare(a.boot, b.boot, a.r, b.r)
-            claims.append(ClaimResult(claim, exp, s, test.r_diff, a.cv_r - b.cv_r, claim_p(test)))
+            claims.append(
+                ClaimResult(
+                    claim, exp, s, test.r_diff, a.cv_r - b.cv_r, claim_p(test), test.identical
+                )
+            )
     t2 = time.perf_counter()
     seconds = {
         "predictions": t1 - t0,

@@ -101,7 +101,10 @@ def test_quick_multiverse_end_to_end(experiment):
     claims = table[table["claim"] != ""]
     assert len(claims) == n_specs * len(mv.CLAIMS)
     assert set(claims["variant"]) == {c.b for c in mv.CLAIMS}
-    assert claims["p"].astype(float).between(0, 1).all()
+    p = claims["p"].astype(float)
+    assert p.dropna().between(0, 1).all()
+    # no test (NaN) only where the two variants predict alike (or r is undefined)
+    assert claims.loc[p.isna(), "difference"].astype(float).fillna(0).abs().max() < 1e-12
     report = (out / "specifications.md").read_text()
     for claim in mv.CLAIMS:
         assert f"{claim.name} (`{'online' if claim.role == 2 else 'lab'}`): holds in " in report
