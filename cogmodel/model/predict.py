@@ -72,8 +72,10 @@ class ProblemResult:
 
 # -- scheduling: tasks below the problem level, largest first ---------------------------------
 #: No task's estimated work above this share of the run's (one big problem is ~44% of the
-#: paper's): split finer than the 5% the issue asks, so a handful of workers stay busy to the end.
-MAX_TASK_SHARE = 0.025
+#: paper's). Not finer: a problem's tasks in different processes each re-solve the segments
+#: their plans share by content (the in-process segment and IK caches), measured as up to +50%
+#: CPU with 2.5% tasks.
+MAX_TASK_SHARE = 0.05
 
 
 @dataclass(frozen=True)
@@ -112,7 +114,8 @@ def split_problem(
     limit: int,
 ) -> list[Task]:
     """The problem's plans (all plan sets together) cut by prefix until each part's work is at
-    most ``limit`` steps, or its plans share their whole length; each plan set keeps the
+    most ``limit`` steps (or its plans share their whole length), then neighbouring parts packed
+    back together up to ``limit``: as few tasks as the limit allows. Each plan set keeps the
     planner's order within a task."""
 
     def work(group: list[Plan]) -> int:
@@ -128,8 +131,14 @@ def split_problem(
             return cut(group, depth + 1)
         return [g for part in parts.values() for g in cut(part, depth + 1)]
 
+    bins: list[list[Plan]] = []
+    for group in cut(list(nodes), 1):  # neighbouring prefix groups together, up to the limit
+        if bins and work(bins[-1] + group) <= limit:
+            bins[-1] += group
+        else:
+            bins.append(list(group))
     tasks = []
-    for group in cut(list(nodes), 1):
+    for group in bins:
         members = set(group)
         plans = {ps: tuple(p for p in s.plans if p in members) for ps, s in solutions.items()}
         tasks.append(Task(problem, plans, work(group)))
