@@ -2,12 +2,12 @@
 
 The work is split by what it depends on: symbolic solutions by (problem, plan set), plan
 outcomes by (problem, plan set, :class:`Execution`); variants that share a plan set and an
-execution share
-the outcomes and differ only in how they score and choose, which is cheap. The symbolic stage
-runs first, in the calling process; its plans are then cut into tasks by shared prefix of moves
-(:func:`plan_tasks`: no task above :data:`MAX_TASK_SHARE` of the work, so one big problem no
-longer holds the last worker alone), run largest first (joblib processes, or a Dask cluster
-with ``scheduler``), and merged back into the planner's order; the jobs share the disk cache.
+execution share the outcomes and differ only in how they score and choose, which is cheap.
+The symbolic stage runs first, in the calling process; its plans are then cut into tasks by
+shared prefix of moves (:func:`plan_tasks`: no task above :data:`MAX_TASK_SHARE` of the work,
+so one big problem no longer holds the last worker alone), run largest first (joblib
+processes, or a Dask cluster with ``scheduler``), and merged back into the planner's order;
+the jobs share the disk cache.
 
 Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 :mod:`cogmodel.model.choice`), and counted in :attr:`ModelRun.unsolved`.
@@ -73,8 +73,8 @@ class ProblemResult:
 # -- scheduling: tasks below the problem level, largest first ---------------------------------
 #: No task's estimated work above this share of the run's (one big problem is ~44% of the
 #: paper's). Not finer: a problem's tasks in different processes each re-solve the segments
-#: their plans share by content (the in-process segment and IK caches), measured as up to +50%
-#: CPU with 2.5% tasks.
+#: their plans share by content (the in-process segment and IK caches); on problems 2, 7, 15,
+#: 23 and 26, two workers used 59% more CPU than one with 2.5% tasks, 8% with these.
 MAX_TASK_SHARE = 0.05
 
 
