@@ -111,6 +111,11 @@ def test_quick_multiverse_end_to_end(experiment):
     assert f"of {n_specs} specifications" in report
     assert all(f"`{s.label}`" in report for s in mv.QUICK)  # every specification reported
     assert (out / "fig_specifications.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # the folder is shared as reports/ is: a reproduce into it keeps the multiverse's files
+    again = ["reproduce", "--problems", str(problems), "--data", str(data), "--out", str(out)]
+    again += ["--cache-dir", str(tmp / "cache"), "--samples", "100", "--no-progress"]
+    assert main([*again, "--variants", "symbolic-efficient", "--jobs", "1"]) == 0
+    assert (out / "report.md").exists() and (out / "specifications.csv").exists()
 
 
 @pytest.mark.parametrize(

@@ -179,7 +179,7 @@ def check_cache(args: argparse.Namespace, out: OutputFolder) -> None:
     whole (checked before computing; nothing to check with --no-cache)."""
     from cogmodel.cache import Cache
 
-    if args.no_cache:
+    if getattr(args, "no_cache", False):  # a command without --no-cache always caches
         return
     cache = Cache(Path(args.cache_dir)) if args.cache_dir else Cache()
     label = "--cache-dir" if args.cache_dir else "cache folder"

@@ -11,14 +11,13 @@ from __future__ import annotations
 import argparse
 import shlex
 import time
-from pathlib import Path
 
-from cogmodel.commands import add_problems_option
+from cogmodel.commands import add_problems_option, check_cache, output_folder
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import display_path
 from cogmodel.humandata import DEFAULT_DATA, load_human_data
+from cogmodel.scene import DEFAULT_PROBLEMS
 
-_REPO = Path(__file__).resolve().parents[2]
 #: Default bootstrap samples: each of the grid's thousands of fits is refitted in every sample,
 #: so fewer than ``reproduce``'s 10,000; p is resolved to 1 / 1000.
 DEFAULT_SAMPLES = 1000
@@ -37,7 +36,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--data", default=str(DEFAULT_DATA), metavar="FILE", help="data file (default: the paper's)"
     )
     parser.add_argument(
-        "--out", default=str(_REPO / "reports"), metavar="DIR", help="output folder"
+        "--out",
+        metavar="DIR",
+        help="output folder (default: reports/, for the paper's problems and data only)",
     )
     parser.add_argument(
         "--samples",
@@ -107,6 +108,12 @@ def run(args: argparse.Namespace) -> int:
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
     specs = multiverse.select(parse_only(args.only), args.quick)
+    # the output and cache folders are checked before anything is computed
+    out = output_folder(
+        args, "multiverse", [("--problems", DEFAULT_PROBLEMS), ("--data", DEFAULT_DATA)]
+    )
+    out.check([multiverse.CSV, multiverse.MARKDOWN, multiverse.FIGURE])
+    check_cache(args, out)
     print(f"{len(specs)} specifications x 4 variants on {len(problems)} problems ...", flush=True)
     result = multiverse.run(
         problems,
@@ -118,12 +125,15 @@ def run(args: argparse.Namespace) -> int:
         n_jobs=args.jobs,
         progress=not args.no_progress,
     )
-    written = multiverse.write(result, args.out, command_line(args))
+    with out.replace() as staging:
+        multiverse.write(result, staging, command_line(args))
+    written = out.written
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in result.seconds.items())
     plans = sum(multiverse.plan_counts(result).values())
     print(
         f"{len(specs)} specifications, {plans} plans; {timing}; "
-        f"total {time.perf_counter() - start:.1f} s; wrote {len(written)} files to {args.out}"
+        f"total {time.perf_counter() - start:.1f} s; "
+        f"wrote {len(written)} files to {display_path(out.path)}"
     )
     for sentence in result.sentences():
         print(f"  {sentence}")
