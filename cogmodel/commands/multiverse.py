@@ -98,24 +98,23 @@ def command_line(args: argparse.Namespace) -> str:
     return shlex.join(parts)
 
 
-def run(args: argparse.Namespace) -> int:
+def grid(args: argparse.Namespace) -> tuple[list, object, list]:
+    """The observed problems, the data and the selected specifications (checked, nothing run)."""
     from cogmodel import multiverse
     from cogmodel.scene import load_problems
 
-    start = time.perf_counter()
     problem_set = load_problems(args.problems)
     data = load_human_data(args.data, problem_set)
     wanted = set(data["problem"])
     problems = [p for p in problem_set.problems if p.id in wanted]
-    specs = multiverse.select(parse_only(args.only), args.quick)
-    # the output and cache folders are checked before anything is computed
-    out = output_folder(
-        args, "multiverse", [("--problems", DEFAULT_PROBLEMS), ("--data", DEFAULT_DATA)]
-    )
-    out.check([multiverse.CSV, multiverse.MARKDOWN, multiverse.FIGURE])
-    check_cache(args, out)
-    print(f"{len(specs)} specifications x 4 variants on {len(problems)} problems ...", flush=True)
-    result = multiverse.run(
+    return problems, data, multiverse.select(parse_only(args.only), args.quick)
+
+
+def compute(args: argparse.Namespace, problems: list, data: object, specs: list):
+    """Every specification's fits and claim tests (the expensive part)."""
+    from cogmodel import multiverse
+
+    return multiverse.run(
         problems,
         data,
         specs,
@@ -125,6 +124,21 @@ def run(args: argparse.Namespace) -> int:
         n_jobs=args.jobs,
         progress=not args.no_progress,
     )
+
+
+def run(args: argparse.Namespace) -> int:
+    from cogmodel import multiverse
+
+    start = time.perf_counter()
+    problems, data, specs = grid(args)
+    # the output and cache folders are checked before anything is computed
+    out = output_folder(
+        args, "multiverse", [("--problems", DEFAULT_PROBLEMS), ("--data", DEFAULT_DATA)]
+    )
+    out.check([multiverse.CSV, multiverse.MARKDOWN, multiverse.FIGURE])
+    check_cache(args, out)
+    print(f"{len(specs)} specifications x 4 variants on {len(problems)} problems ...", flush=True)
+    result = compute(args, problems, data, specs)
     with out.replace() as staging:
         multiverse.write(result, staging, command_line(args))
     written = out.written
