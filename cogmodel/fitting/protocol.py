@@ -144,36 +144,17 @@ class PaperProtocol:
 
     def tests_table(self) -> pd.DataFrame:
         """paper_tests.csv: one row per paper comparison that could be run."""
+        claim_fields = ("experiment", "variant_a", "variant_b")
+        test_fields = ("r_diff", "ci_low", "ci_high", "p_two_sided", "p_one_sided")
+        test_fields += ("p_percentile_two_sided", "p_percentile_one_sided")
         return pd.DataFrame(
             [
-                {
-                    "experiment": t.claim.experiment,
-                    "variant_a": t.claim.variant_a,
-                    "variant_b": t.claim.variant_b,
-                    "r_diff": t.test.r_diff,
-                    "ci_low": t.test.ci_low,
-                    "ci_high": t.test.ci_high,
-                    "p_two_sided": t.test.p_two_sided,
-                    "p_one_sided": t.test.p_one_sided,
-                    "p_percentile_two_sided": t.test.p_percentile_two_sided,
-                    "p_percentile_one_sided": t.test.p_percentile_one_sided,
-                    "paper": t.claim.paper,
-                }
+                [getattr(t.claim, f) for f in claim_fields]
+                + [getattr(t.test, f) for f in test_fields]
+                + [t.claim.paper]
                 for t in self.tests
             ],
-            columns=[
-                "experiment",
-                "variant_a",
-                "variant_b",
-                "r_diff",
-                "ci_low",
-                "ci_high",
-                "p_two_sided",
-                "p_one_sided",
-                "p_percentile_two_sided",
-                "p_percentile_one_sided",
-                "paper",
-            ],
+            columns=[*claim_fields, *test_fields, "paper"],
         )
 
 

@@ -27,7 +27,7 @@ from cogmodel.geometry.motion import Motion
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Execution, PlanSet
-from cogmodel.model.rollout import Rollouts, executed_motion
+from cogmodel.model.rollout import Rollouts, executed_motion, rollout_code
 from cogmodel.model.variants import Variant
 from cogmodel.scene import Problem
 from cogmodel.symbolic.plan import Move, Plan
@@ -45,21 +45,8 @@ def _solutions_key(problem: Problem, plan_set: PlanSet) -> str:
     )
 
 
-def _rollout_code() -> str:
-    """The fingerprint of the code behind a plan's outcome and its motion."""
-    return code_fingerprint(
-        "cogmodel.scene",
-        "cogmodel.symbolic",
-        "cogmodel.geometry",
-        "cogmodel.physics",
-        "cogmodel.model.outcome",
-        "cogmodel.model.parts",
-        "cogmodel.model.rollout",
-    )
-
-
 def _outcomes_key(problem: Problem, plan_set: PlanSet, execution: Execution) -> str:
-    return content_key("outcomes", (problem, plan_set, execution), _rollout_code())
+    return content_key("outcomes", (problem, plan_set, execution), rollout_code())
 
 
 @dataclass(frozen=True)
@@ -259,7 +246,7 @@ class ModelRun:
     ) -> Motion:
         """:func:`~cogmodel.model.rollout.executed_motion`, kept in the run's cache: a report's
         plan drawings would otherwise re-solve their trajectories in every warm run."""
-        key = content_key("motion", (problem, outcome, execution), _rollout_code())
+        key = content_key("motion", (problem, outcome, execution), rollout_code())
         return self.cache.get_or_compute_key(
             key, lambda: executed_motion(problem, outcome, execution)
         )
@@ -270,10 +257,6 @@ class ModelRun:
             if v.name == name:
                 return v
         raise KeyError(f"no variant {name!r} in this run; it has {[v.name for v in self.variants]}")
-
-    def describe(self) -> dict[str, str]:
-        """Each variant's full description: its parts with all their parameters and settings."""
-        return {v.name: v.describe() for v in self.variants}
 
     @property
     def incomplete_searches(self) -> tuple[tuple[int, PlanSet], ...]:

@@ -52,9 +52,18 @@ from cogmodel.symbolic.state import FIXED, held_by, is_goal
 from cogmodel.symbolic.world import World, world, world_from_scene
 
 
-def _code() -> str:
+def rollout_code() -> str:
+    """The fingerprint of the code behind a rollout's cached values (steps, checks) and the
+    outcomes built from them: a check's meaning is defined here and in the parts, not only in
+    the engines, so this module and the parts count too."""
     return code_fingerprint(
-        "cogmodel.scene", "cogmodel.symbolic", "cogmodel.geometry", "cogmodel.physics"
+        "cogmodel.scene",
+        "cogmodel.symbolic",
+        "cogmodel.geometry",
+        "cogmodel.physics",
+        "cogmodel.model.outcome",
+        "cogmodel.model.parts",
+        "cogmodel.model.rollout",
     )
 
 
@@ -125,7 +134,7 @@ class Rollouts:
         self.problem = problem
         self.cache = cache
         self._worlds: dict[FixRule, World] = {}
-        self._base = content_key("rollout", problem, _code())
+        self._base = content_key("rollout", problem, rollout_code())
         self._steps: dict[tuple[Body, Node], StepOutcome] = {}
         self._checks: dict[tuple[Body, Physics, Node], Check] = {}
         self._outcomes: dict[tuple[Plan, PlanSet, Execution], PlanOutcome] = {}
