@@ -32,6 +32,7 @@ from cogmodel.geometry.keyframes import (
     release_keyframe,
 )
 from cogmodel.geometry.robot import ARMS, FINGER_OPEN, robot
+from cogmodel.geometry.steadying import let_go_keyframe, steady_keyframe
 from cogmodel.geometry.trajectory import (
     ArmMotion,
     Segment,
@@ -60,20 +61,27 @@ class GeometrySettings:
 class MotionState:
     """Robot joints (16), the scene (held blocks at the hand), and what each hand holds.
 
-    ``at_block`` lists the hands that have just released a block and will retreat from it.
+    ``at_block`` lists the hands that have just released a block and will retreat from it;
+    ``steadies`` the hands that hold a block still where it is (hand, block), beyond the paper.
     """
 
     q: tuple[float, ...]
     scene: Scene
     grasps: tuple[tuple[str, Grasp], ...] = ()
     at_block: tuple[str, ...] = ()
+    steadies: tuple[tuple[str, str], ...] = ()
 
     def grasp(self, hand: str) -> Grasp | None:
         return dict(self.grasps).get(hand)
 
+    def steadied(self, hand: str) -> str | None:
+        """The block ``hand`` holds still, or None."""
+        return dict(self.steadies).get(hand)
+
     @property
     def held(self) -> frozenset[str]:
-        return frozenset(n for _, g in self.grasps for n in g.names)
+        """The blocks a hand carries or holds still: fixed to it in the physics check."""
+        return frozenset(n for _, g in self.grasps for n in g.names) | {b for _, b in self.steadies}
 
     def hand(self, arm: str) -> Pose:
         """The planar pose of a hand."""
@@ -116,7 +124,13 @@ def _check(state: MotionState, moves: tuple[Move, ...]) -> str | None:
         if m.obj not in state.scene.names:
             return f"{m} names an unknown block"
         g = state.grasp(m.hand)
-        if m.kind == "grasp":
+        steadied = state.steadied(m.hand)
+        if m.kind == "release":
+            if steadied != m.obj:
+                return f"{m}: {m.hand} does not steady {m.obj}"
+        elif steadied is not None:
+            return f"{m}: {m.hand} steadies {steadied}"
+        elif m.kind in ("grasp", "steady"):
             if g is not None:
                 return f"{m}: {m.hand} already holds {g.obj}"
             if m.obj in state.held:
@@ -246,6 +260,10 @@ def advance(
     return StepOutcome(True, "", new_state, seg, seg.effort, seg.work)
 
 
+#: The moves that take hold of a block (a grasp or a steady): chosen after a concurrent release.
+_TAKING = ("grasp", "steady")
+
+
 def _keyframes(
     state: MotionState, moves: tuple[Move, ...], problem: Problem, settings: GeometrySettings
 ) -> dict[str, Keyframe]:
@@ -262,10 +280,24 @@ def _keyframes(
     # for that hand.
     fixing = any(m.kind == "fix" for m in moves)
     parking = {m.hand for m in moves if fixing and m.kind == "place" and m.support == TABLE}
-    for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind == "grasp", m.hand)):
+    for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind in _TAKING, m.hand)):
         seed = q[rob.arm_dofs(m.hand)]
-        if m.kind == "grasp":
-            avoid = tuple(p for a, p in palms.items() if a != m.hand)
+        avoid = tuple(p for a, p in palms.items() if a != m.hand)
+        if m.kind == "steady":
+            kf = steady_keyframe(
+                m.hand,
+                m,
+                scene,
+                problem,
+                seed,
+                settings.trajectory.clearance,
+                settings.trajectory.separation,
+                avoid,
+            )
+        elif m.kind == "release":
+            hand = state.hand(m.hand)
+            kf = let_go_keyframe(m.hand, m, shifted(hand, *_offset(hand, settings.approach)), seed)
+        elif m.kind == "grasp":
             kf = grasp_keyframe(
                 m.hand,
                 m,
@@ -352,9 +384,12 @@ def _arm_motions(
         else:
             held = ()
             depart = _offset(start_hand, settings.approach) if m.hand in state.at_block else None
-        if m.kind == "grasp":
+        if m.kind in _TAKING:
             arrive = _offset(kf.hand, settings.approach)
             fingers = (FINGER_OPEN, state.scene.block(m.obj).depth / 2)
+        elif m.kind == "release":  # backs off along the approach axis: no waypoint
+            arrive = None
+            fingers = (state.scene.block(m.obj).depth / 2, FINGER_OPEN)
         else:
             arrive = (0.0, settings.lift)
             fingers = (state.scene.block(m.obj).depth / 2, FINGER_OPEN)
@@ -376,8 +411,8 @@ def _arm_motions(
                 moving_palms.append(probes(shifted(base, *off))[0][0])
     placed = [state.scene.block(n).moved(p) for kf in keyframes.values() for n, p in kf.placed]
     for arm in ARMS:
-        if arm in keyframes:
-            continue
+        if arm in keyframes or state.steadied(arm) is not None:
+            continue  # a steadying hand keeps its block still: it does not give way
         way = _give_way(state, arm, moving_palms, placed, settings)
         if way is not None:
             arms.append(way)
@@ -399,6 +434,7 @@ def _next_state(
     at their places (and loads lifted out of the way at theirs), the grasps made, and the hands
     that released a block marked as at it."""
     grasps = dict(state.grasps)
+    steadies = dict(state.steadies)
     moved = {am.arm for am in arms}
     at_block = [a for a in state.at_block if a not in moved]
     final_poses = {}
@@ -408,7 +444,11 @@ def _next_state(
             final_poses.update(g.poses(am.goal_hand))
     for m in moves:
         kf = keyframes[m.hand]
-        if m.kind == "grasp":
+        if m.kind == "steady":
+            steadies[m.hand] = m.obj
+        elif m.kind == "release":
+            steadies.pop(m.hand)
+        elif m.kind == "grasp":
             assert kf.grasp is not None
             grasps[m.hand] = kf.grasp
         else:
@@ -420,6 +460,7 @@ def _next_state(
         state.scene.with_poses(final_poses),
         tuple(sorted(grasps.items())),
         tuple(sorted(at_block)),
+        tuple(sorted(steadies.items())),
     )
 
 

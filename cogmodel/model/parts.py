@@ -28,6 +28,10 @@ from cogmodel.symbolic.names import FIX_RULES, PLAN_SETS, FixRule
 from cogmodel.symbolic.names import PlanSet as PlanSetName
 from cogmodel.symbolic.search import DEFAULT_MAX_EXTRA_MOVES, SolutionSet, solve
 
+#: Field metadata of a part's option added beyond the paper: a description
+#: (:func:`cogmodel.model.variants.describe_part`) lists it only when it differs from its default.
+DESCRIBED_IF_SET = {"described": "if set"}
+
 
 @dataclass(frozen=True)
 class PlanSet:
@@ -43,6 +47,13 @@ class PlanSet:
     the tower problems: solution counts grow with every extra detour, mostly two-hand ones, into
     the tens of thousands, so a budget would cut each problem at a different length. ``None``
     restores the unbounded rule, guarded by the planner's budget.
+
+    ``steady`` (beyond the paper; off in the paper's variants) adds the Steady and Release
+    moves: a free hand holds a block still while the other hand works on a block touching it
+    (when steadying applies: :mod:`cogmodel.symbolic.rules`). It only adds two-hand solutions,
+    and those pay for the extra moves in makespan and effort; the steadied block is fixed in
+    the physics check, which is what they buy (a higher P(stable), a fall avoided). Listed in a
+    description only when on (:data:`DESCRIBED_IF_SET`), so the paper's variants read as before.
     """
 
     which: PlanSetName = "efficient"
@@ -50,6 +61,7 @@ class PlanSet:
     seed: int = 0
     fix_rule: FixRule = "final"
     max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES
+    steady: bool = field(default=False, metadata=DESCRIBED_IF_SET)
 
     def __post_init__(self) -> None:
         if self.which not in PLAN_SETS:
@@ -65,6 +77,7 @@ class PlanSet:
             seed=self.seed,
             fix_rule=self.fix_rule,
             max_extra_moves=self.max_extra_moves,
+            steady=self.steady,
         )
 
 

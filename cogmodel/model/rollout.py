@@ -48,7 +48,7 @@ from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.schedule import apply_timestamp, mirrored
-from cogmodel.symbolic.state import FIXED, held_by, is_goal
+from cogmodel.symbolic.state import Fixed, held_by, is_goal, steadied_by
 from cogmodel.symbolic.world import World, world, world_from_scene
 
 
@@ -72,9 +72,9 @@ def rest_of_plan_fails(
 ) -> str | None:
     """Why the moves after timestamp ``t`` cannot finish from the settled scene (None if they can).
 
-    The hands and the blocks already fixed are those of the plan replayed symbolically up to
-    ``t``; a fixed block knocked out of its target place is a failure, since Fix is final.
-    ``w`` is the problem's world, if the caller has it already.
+    The hands (what each holds or steadies) and the blocks already fixed are those of the plan
+    replayed symbolically up to ``t``; a fixed block knocked out of its target place is a
+    failure, since Fix is final. ``w`` is the problem's world, if the caller has it already.
     """
     w = w or world(problem)
     state = w.start
@@ -83,9 +83,21 @@ def rest_of_plan_fails(
         if reason is not None:
             raise ValueError(f"problem {problem.id}: the plan does not apply at t={k}: {reason}")
     held = {h: w.names[i] for k, h in enumerate(w.hands) if (i := held_by(state, k)) is not None}
-    fixed = [n for n, e in zip(w.names, state, strict=True) if e == FIXED]
+    steadied = {
+        h: w.names[i] for k, h in enumerate(w.hands) if (i := steadied_by(state, k)) is not None
+    }
+    fixed = [n for n, e in zip(w.names, state, strict=True) if isinstance(e, Fixed)]
     try:
-        w2 = world_from_scene(settled, problem.target, w.hands, held, fixed, problem.id, w.fix_rule)
+        w2 = world_from_scene(
+            settled,
+            problem.target,
+            w.hands,
+            held,
+            fixed,
+            problem.id,
+            w.fix_rule,
+            steadied=steadied,
+        )
     except CogmodelError as exc:
         return str(exc)
     state = w2.start

@@ -14,13 +14,19 @@ from cogmodel.errors import CogmodelError
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.costs import Cost, Effort, FullCost, Makespan
 from cogmodel.model.parameters import Parameter, parameters_of, qualified_values, set_values
-from cogmodel.model.parts import Body, Execution, Physics, PlanSet
+from cogmodel.model.parts import DESCRIBED_IF_SET, Body, Execution, Physics, PlanSet
 from cogmodel.physics import DART, PYMUNK, Engine, Perception
 
 
 def describe_part(part: object) -> str:
-    """A part as its class name and every field, ``FullCost(multi_block=0.5, fall=0.5)``."""
-    params = ", ".join(f"{f.name}={getattr(part, f.name)!r}" for f in fields(part))  # type: ignore[arg-type]
+    """A part as its class name and every field, ``FullCost(multi_block=0.5, fall=0.5)``; a
+    field marked :data:`~cogmodel.model.parts.DESCRIBED_IF_SET` only when not at its default."""
+    shown = [
+        f
+        for f in fields(part)  # type: ignore[arg-type]
+        if f.metadata != DESCRIBED_IF_SET or getattr(part, f.name) != f.default
+    ]
+    params = ", ".join(f"{f.name}={getattr(part, f.name)!r}" for f in shown)
     return f"{type(part).__name__}({params})"
 
 
@@ -97,6 +103,13 @@ FULL_NOISY = FULL.swap("full-noisy", physics=Physics(DART, perception=Perception
 FULL_EFFICIENT_NOISY = FULL_EFFICIENT.swap(
     "full-efficient-noisy", physics=Physics(DART, perception=Perception())
 )
+#: Beyond the paper: a free hand may steady a block while the other hand works (the plan set's
+#: ``steady`` option); deterministic physics (the steady can only save a plan from a fall) and
+#: probabilistic physics (it also buys P(stable), priced as expected falls).
+FULL_STEADY = FULL.swap("full-steady", plan_set=PlanSet("all", steady=True))
+FULL_EFFICIENT_NOISY_STEADY = FULL_EFFICIENT_NOISY.swap(
+    "full-efficient-noisy-steady", plan_set=PlanSet("efficient", steady=True)
+)
 
 #: The named variants: the paper's four lesion models first, then the ablations.
 PRESETS: dict[str, Variant] = {
@@ -113,6 +126,8 @@ PRESETS: dict[str, Variant] = {
         FULL_EFFICIENT_MEAN,
         FULL_NOISY,
         FULL_EFFICIENT_NOISY,
+        FULL_STEADY,
+        FULL_EFFICIENT_NOISY_STEADY,
     )
 }
 #: The paper's four models (Figure 3).

@@ -12,17 +12,20 @@ from typing import Literal
 
 from cogmodel.symbolic.names import HANDS
 
-MoveKind = Literal["grasp", "place", "fix"]
+MoveKind = Literal["grasp", "place", "fix", "steady", "release"]
 
 
 @dataclass(frozen=True, order=True)
 class Move:
-    """Grasp(obj, hand), Place(obj, support, hand) or Fix(obj, support, hand).
+    """Grasp(obj, hand), Place(obj, support, hand) or Fix(obj, support, hand); or, beyond the
+    paper, Steady(obj, hand) and Release(obj, hand): the hand holds ``obj`` still where it is,
+    then lets go (see :mod:`cogmodel.symbolic.rules`).
 
-    ``support`` is ``table`` or a block name for place/fix and ``None`` for grasp. For a Fix onto
-    several supports (a bridge, a block leaning on the table and a block) it names the primary
-    block support; the target scene holds the rest. ``carried`` lists the blocks that ride along
-    on ``obj`` (a multi-block move); it is set on the grasp and on the place/fix that ends it.
+    ``support`` is ``table`` or a block name for place/fix and ``None`` for the others. For a
+    Fix onto several supports (a bridge, a block leaning on the table and a block) it names the
+    primary block support; the target scene holds the rest. ``carried`` lists the blocks that
+    ride along on ``obj`` (a multi-block move); it is set on the grasp and on the place/fix that
+    ends it.
     """
 
     kind: MoveKind

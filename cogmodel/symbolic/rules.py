@@ -45,7 +45,22 @@ Which hand holds what follows from the state's entries (:mod:`cogmodel.symbolic.
   disturbed block left on the table counts as parked: where it really lands is for the physics
   layer to say, and a rebuilt state (:func:`~cogmodel.symbolic.world.world_from_scene`) then has
   its true pose.
-* Goal: every block fixed.
+* Steadying (beyond the paper; offered only in a world with ``steady=True``, the plan set's
+  ``steady`` option). ``Steady(obj, hand)``: the hand holds ``obj`` still where it is while the
+  other hand works, so that taking away or putting down a block that touches ``obj`` cannot
+  topple it; ``Release(obj, hand)`` lets go. To bound the branching, and because a steadying
+  hand has a reason only while a neighbour of the block is still to be moved, Steady applies when
+  (a) every hand is empty (the steady opens a stretch of the other hand's work, it is not
+  slipped into the middle of a carry), (b) ``obj`` is fixed or resting (not held, not riding on a
+  held block; with all hands empty nothing is), and (c) a block in contact with ``obj`` is still
+  to be moved: a resting (not fixed) block that rests on ``obj`` or that ``obj`` rests on (its
+  only supports or one of several: leaning, bridging). Release applies when every other hand is
+  empty again, so a steady brackets whole Grasp...Place/Fix cycles of the working hand. While a
+  block is steadied the steadying hand does nothing else, and the working hand may not grasp the
+  steadied block, a block it rests on, or a block it rides on (the hand keeps it in place, so
+  its supports stay). Placing or fixing onto a steadied block is allowed (problem 14: hold Y
+  while B is moved to Y's middle). The goal holds no steadied block.
+* Goal: every block fixed, and no hand steadying.
 """
 
 from __future__ import annotations
@@ -66,6 +81,7 @@ from cogmodel.symbolic.state import (
     Status,
     final_blocks,
     fix_angle,
+    hand_free,
     has_on_top,
     held_by,
     in_hands,
@@ -74,7 +90,9 @@ from cogmodel.symbolic.state import (
     occupies,
     occupies_on_support,
     relative_base,
+    rests_on,
     stable_angle,
+    steadied_by,
     tilted,
 )
 from cogmodel.symbolic.world import PlanningError, World
@@ -193,6 +211,39 @@ def _relative_fix_blocked(
     return None
 
 
+def _others_free(w: World, state: State, k: int) -> bool:
+    """Whether every hand but k is empty (holds and steadies nothing)."""
+    return all(hand_free(state, h) for h in range(len(w.hands)) if h != k)
+
+
+def _steady_blocked(w: World, state: State, i: int) -> str | None:
+    """Why Steady(block i) does not apply, the hand being free (None if it does)."""
+    name = w.names[i]
+    if isinstance(state[i], Held) or i in in_hands(w, state):
+        return f"{name} is held or rides on a held block"
+    if not _others_free(w, state, -1):
+        return "a hand is not empty"
+    below = set(rests_on(w, state, i))
+    for j, e in enumerate(state):
+        if j != i and isinstance(e, Resting) and (name in e.supports or w.names[j] in below):
+            return None
+    return f"no block in contact with {name} is still to be moved"
+
+
+def _kept_by_steady(w: World, state: State, i: int) -> str | None:
+    """Why grasping block i would move a steadied block or take away its support (None if it
+    would not)."""
+    for j, e in enumerate(state):
+        if isinstance(e, Held) or e.steadied is None:
+            continue
+        name = w.names[j]
+        if j == i:
+            return f"{name} is steadied"
+        if w.names[i] in rests_on(w, state, j) or j in load(w, state, i):
+            return f"the steadied {name} rests on it"
+    return None
+
+
 def why_not(w: World, state: State, move: Move) -> str | None:
     """Why the move does not apply in this state (None if it does). ``carried`` is ignored."""
     if move.hand not in w.hands:
@@ -201,6 +252,10 @@ def why_not(w: World, state: State, move: Move) -> str | None:
         return f"unknown block {move.obj!r}"
     k, i = w.hands.index(move.hand), w.index[move.obj]
     entry = state[i]
+    if move.kind in ("steady", "release"):
+        return _steadying_why_not(w, state, move, k, i)
+    if steadied_by(state, k) is not None:
+        return f"{move.hand} steadies {w.names[steadied_by(state, k)]}"
     if move.kind == "grasp":
         if held_by(state, k) is not None:
             return f"{move.hand} is not empty"
@@ -208,7 +263,8 @@ def why_not(w: World, state: State, move: Move) -> str | None:
             return f"{move.obj} is fixed"
         if i in in_hands(w, state):
             return f"{move.obj} is held or rides on a held block"
-        return None
+        reason = _kept_by_steady(w, state, i)
+        return None if reason is None else f"cannot grasp {move.obj}: {reason}"
     if not (isinstance(entry, Held) and entry.hand == k):
         return f"{move.hand} does not hold {move.obj}"
     if move.kind == "fix":
@@ -229,6 +285,21 @@ def why_not(w: World, state: State, move: Move) -> str | None:
     return f"unknown move kind {move.kind!r}"
 
 
+def _steadying_why_not(w: World, state: State, move: Move, k: int, i: int) -> str | None:
+    if len(w.hands) < 2:
+        return "steadying needs a second hand to work"
+    if move.kind == "release":
+        if steadied_by(state, k) != i:
+            return f"{move.hand} does not steady {move.obj}"
+        if not _others_free(w, state, k):
+            return f"cannot release {move.obj}: the other hand is not empty"
+        return None
+    if not hand_free(state, k):
+        return f"{move.hand} is not empty"
+    reason = _steady_blocked(w, state, i)
+    return None if reason is None else f"cannot steady {move.obj}: {reason}"
+
+
 def applicable(w: World, state: State, move: Move) -> bool:
     return why_not(w, state, move) is None
 
@@ -244,9 +315,14 @@ def apply(w: World, state: State, move: Move) -> tuple[State, Move]:
 def apply_unchecked(w: World, state: State, move: Move) -> tuple[State, Move]:
     """:func:`apply` without the precondition check (for moves from :func:`legal_moves`)."""
     k, i = w.hands.index(move.hand), w.index[move.obj]
+    new = list(state)
+    if move.kind in ("steady", "release"):
+        entry = state[i]
+        assert not isinstance(entry, Held), "why_not: a held block is not steadied"
+        new[i] = entry._replace(steadied=k if move.kind == "steady" else None)
+        return tuple(new), Move(move.kind, move.obj, move.hand)
     riding = load(w, state, i)
     carried = _names(w, riding)
-    new = list(state)
     # Blocks partly resting on the moving ones (leaning on them, bridging onto them) stay behind
     # and lose those supports: they are disturbed, their pose is no longer known.
     moving = {w.names[j] for j in [*riding, i]}
@@ -290,22 +366,38 @@ def legal_moves(
     """Every applicable move, with ``carried`` filled in.
 
     ``plan_set="efficient"`` offers Place(obj, ...) only when Fix(obj, ...) is not available.
-    ``hands_open`` (for the search's symmetry reduction) offers grasps only to the first
-    ``hands_open`` hands.
+    ``hands_open`` (for the search's symmetry reduction) offers grasps (and steadies) only to
+    the first ``hands_open`` hands. Steady and Release are offered only if ``w.steady``.
     """
     moves: list[Move] = []
     busy = in_hands(w, state)
+    steadying = any(not isinstance(e, Held) and e.steadied is not None for e in state)
     n_hands = len(w.hands) if hands_open is None else min(hands_open, len(w.hands))
     for k, hand in enumerate(w.hands):
         i = held_by(state, k)
         if i is None:
+            steadied = steadied_by(state, k)
+            if steadied is not None:
+                if _others_free(w, state, k):
+                    moves.append(Move("release", w.names[steadied], hand))
+                continue
             if k >= n_hands:
                 continue
             for j, e in enumerate(state):
-                if isinstance(e, Resting) and j not in busy:
+                if (
+                    isinstance(e, Resting)
+                    and j not in busy
+                    and (not steadying or _kept_by_steady(w, state, j) is None)
+                ):
                     moves.append(
                         Move("grasp", w.names[j], hand, None, _names(w, load(w, state, j)))
                     )
+            if w.steady and len(w.hands) > 1:
+                moves.extend(
+                    Move("steady", w.names[j], hand)
+                    for j in range(len(state))
+                    if _steady_blocked(w, state, j) is None
+                )
             continue
         riding = load(w, state, i)
         carried = _names(w, riding)

@@ -17,6 +17,10 @@ many moves as possible run concurrently. For moves i before j in the sequence:
   Fix(R, Y, handL) both at 2), and a block grasped off B at t does not ride along with another
   hand's Grasp(B) at the same t (Fig. 3B: Grasp(R, handL), Grasp(Y, handR) both at 1).
 * otherwise the moves are independent and may happen in either order.
+* a steady (beyond the paper) brackets the moves made while it holds: every move after
+  Steady(obj, h) in the sequence and before its Release(obj, h) is strictly later than the
+  Steady, and the Release strictly later than each of them (the hand is on the block before the
+  other hand starts, and lets go only once it is done).
 
 A one-hand solution thus gets one move per timestamp. Two move sequences are the SAME solution
 when they give the same schedule, i.e. the same set of (t, move): sequences differing only in the
@@ -102,8 +106,24 @@ class Scheduler:
                     t = max(t, t_i + 1)
             elif supports & blocks_i:
                 t = max(t, t_i)
+        t = max(t, self._bracket(move))
         self._done.append((move, t, blocks, pre, below, shaken))
         return t
+
+    def _bracket(self, move: Move) -> int:
+        """The earliest t a steady allows ``move``: after the other hand's open Steady, or (a
+        Release) after every move made since its own Steady."""
+        since = None
+        for k, (m, *_) in enumerate(self._done):
+            if m.kind == "steady":
+                since = k
+            elif m.kind == "release":
+                since = None
+        if since is None:
+            return 1
+        if move.kind == "release":
+            return max([1, *(t_i + 1 for _, t_i, *_ in self._done[since + 1 :])])
+        return self._done[since][1] + 1
 
     def pop(self) -> None:
         self._done.pop()
@@ -222,6 +242,8 @@ def _shaken(w: World, state: State, disturbed: frozenset[str]) -> frozenset[str]
 
 
 def _supports(w: World, move: Move) -> frozenset[str]:
+    if move.kind in ("grasp", "steady", "release"):
+        return frozenset()
     if move.kind == "fix":
         return frozenset(s for s in w.target_supports[w.index[move.obj]] if s != TABLE)
     return frozenset({move.support} - {TABLE})

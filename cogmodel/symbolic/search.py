@@ -121,6 +121,10 @@ def _canonical_plan(w: World, moves: list[Move]) -> Plan:
     return canonical(schedule(w, moves), w.hands)
 
 
+#: The moves that may put a hand to use first (the symmetry reduction opens hands in order).
+_OPENING = ("grasp", "steady")
+
+
 class _Graph:
     """The successors of each state, computed once: the searches revisit states very often."""
 
@@ -139,7 +143,7 @@ class _Graph:
                 nxt, full = apply_unchecked(w, state, move)
                 succ.append((full, nxt, symmetric_key(nxt), w.hands.index(move.hand) + 2))
             self._succ[state] = succ
-        return [s for s in succ if s[0].kind != "grasp" or s[3] <= opened + 1]
+        return [s for s in succ if s[0].kind not in _OPENING or s[3] <= opened + 1]
 
 
 def enumerate_solutions(
@@ -416,15 +420,17 @@ def solve(
     patience: int = 1,
     fix_rule: FixRule = "final",
     max_extra_moves: int | None = None,
+    steady: bool = False,
 ) -> SolutionSet:
     """The solution set of a problem (cached in memory by the problem's content and settings).
 
     ``fix_rule``: ``final`` (default; Fix only onto final supports) or ``relative`` (the paper's
     reading of Fig. 3C/D; see :mod:`cogmodel.symbolic.rules`). ``max_extra_moves``: enumeration
-    only; see :func:`enumerate_solutions`."""
+    only; see :func:`enumerate_solutions`. ``steady``: offer the Steady and Release moves
+    (beyond the paper); steadying needs two hands, so it adds two-hand solutions only."""
     if plan_set not in PLAN_SETS:
         raise PlanningError(f"unknown plan set {plan_set!r} (choose from {', '.join(PLAN_SETS)})")
-    w = world(problem, tuple(hands), fix_rule)
+    w = world(problem, tuple(hands), fix_rule, steady)
     if method == "enumerate":
         if max_extra_moves is not None and len(w.hands) > 1:
             plans, stats = _enumerate_by_class(

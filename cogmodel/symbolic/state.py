@@ -10,6 +10,11 @@ A :data:`State` is a tuple with one entry per block (in ``World.names`` order):
 * :class:`Resting` ``(supports, status)`` -- resting, not final, on ``supports`` (``table`` and/or
   block names), with a :class:`Status` saying what is known of its pose.
 
+A fixed or resting block may also be *steadied*: ``steadied`` names the hand (its index) that
+holds it still where it is (the Steady move, see :mod:`cogmodel.symbolic.rules`); that hand is
+busy until it lets go. Without steadying (``steadied=None``, the default) the entries are those
+of the paper's moves.
+
 What a state knows of a block's *angle* follows (:func:`known_angle`): the initial one (``INITIAL``
 and ``CARRIED``: a passenger only rides on moves that do not turn it), the initial one turned to
 the nearest upright or lying angle (``PLACED``), the target one (fixed), or nothing (``UNKNOWN``).
@@ -46,7 +51,10 @@ class Status(IntEnum):
 
 
 class Fixed(NamedTuple):
-    """A block at its target pose on its target supports, for good."""
+    """A block at its target pose on its target supports, for good (``steadied``: the hand
+    holding it still, if any)."""
+
+    steadied: int | None = None
 
 
 class Held(NamedTuple):
@@ -57,10 +65,12 @@ class Held(NamedTuple):
 
 
 class Resting(NamedTuple):
-    """A block resting, not final, on ``supports`` (``table`` and/or block names)."""
+    """A block resting, not final, on ``supports`` (``table`` and/or block names); ``steadied``:
+    the hand holding it still, if any."""
 
     supports: tuple[str, ...]
     status: Status
+    steadied: int | None = None
 
 
 Entry = Fixed | Held | Resting
@@ -73,12 +83,22 @@ def symmetric_key(state: State) -> tuple:
     fixed -- the paper's linked list of objects. Which hand holds which block does not matter
     (hands are symmetric), nor how much is known of a resting block's pose (putting a block back
     where it came from is a detour, not progress): a held or fixed block counts by its kind, a
-    resting one by its supports."""
-    return tuple(e.supports if isinstance(e, Resting) else type(e) for e in state)
+    resting one by its supports, and a steadied one is marked as such."""
+    return tuple(_entry_key(e) for e in state)
+
+
+def _entry_key(e: Entry) -> object:
+    key = e.supports if isinstance(e, Resting) else type(e)
+    return key if isinstance(e, Held) or e.steadied is None else (key, STEADIED)
+
+
+#: The mark of a steadied block in :func:`symmetric_key`.
+STEADIED = "steadied"
 
 
 def is_goal(state: State) -> bool:
-    return all(isinstance(e, Fixed) for e in state)
+    """Every block fixed, and no hand still steadying one."""
+    return all(isinstance(e, Fixed) and e.steadied is None for e in state)
 
 
 def held_by(state: State, k: int) -> int | None:
@@ -87,6 +107,19 @@ def held_by(state: State, k: int) -> int | None:
         if isinstance(e, Held) and e.hand == k:
             return i
     return None
+
+
+def steadied_by(state: State, k: int) -> int | None:
+    """Index of the block hand k holds still (steadies), or None."""
+    for i, e in enumerate(state):
+        if not isinstance(e, Held) and e.steadied == k:
+            return i
+    return None
+
+
+def hand_free(state: State, k: int) -> bool:
+    """Whether hand k neither holds nor steadies a block."""
+    return held_by(state, k) is None and steadied_by(state, k) is None
 
 
 def rests_on(w: World, state: State, j: int) -> tuple[str, ...]:

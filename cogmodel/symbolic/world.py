@@ -24,7 +24,7 @@ from cogmodel.scene import TABLE, Block, Problem, Scene, Tolerances, relations
 from cogmodel.scene.planar import contact
 from cogmodel.scene.relations import reduced_angle
 from cogmodel.symbolic.names import FIX_RULES, HANDS, FixRule
-from cogmodel.symbolic.state import FIXED, Entry, Held, Resting, State, Status
+from cogmodel.symbolic.state import Entry, Fixed, Held, Resting, State, Status
 
 
 class PlanningError(CogmodelError):
@@ -45,7 +45,8 @@ class World:
     target scene; ``angle_tolerance``: the scenes' (see
     :func:`~cogmodel.symbolic.state.known_angle`). ``fix_rule`` and ``rel_conflicts`` (pairs
     ``(z, obj)``: z at its initial pose on obj's support overlaps obj's target place on that
-    support) serve the ``relative`` Fix rule.
+    support) serve the ``relative`` Fix rule. ``steady``: whether the planner offers the
+    Steady and Release moves (beyond the paper; see :mod:`cogmodel.symbolic.rules`).
     """
 
     problem: int
@@ -61,6 +62,7 @@ class World:
     angle_tolerance: float
     fix_rule: FixRule = "final"
     rel_conflicts: frozenset[tuple[int, int]] = frozenset()
+    steady: bool = False
 
     @cached_property
     def index(self) -> dict[str, int]:
@@ -113,14 +115,16 @@ def _check_target(names: tuple[str, ...], target: Scene) -> None:
         )
 
 
-def _check_held(scene: Scene, hands: tuple[str, ...], held: Mapping[str, str]) -> None:
+def _check_held(
+    scene: Scene, hands: tuple[str, ...], held: Mapping[str, str], what: str = "held"
+) -> None:
     for hand, name in held.items():
         if hand not in hands:
-            raise PlanningError(f"held: unknown hand {hand!r} (hands: {', '.join(hands)})")
+            raise PlanningError(f"{what}: unknown hand {hand!r} (hands: {', '.join(hands)})")
         if name not in scene.names:
-            raise PlanningError(f"held: block {name!r} is not in scene {scene.id!r}")
+            raise PlanningError(f"{what}: block {name!r} is not in scene {scene.id!r}")
     if len(set(held.values())) != len(held):
-        raise PlanningError(f"held: a block cannot be in two hands: {held!r}")
+        raise PlanningError(f"{what}: a block cannot be in two hands: {held!r}")
 
 
 def mutual_groups(supports: Mapping[str, tuple[str, ...]]) -> dict[str, frozenset[str]]:
@@ -284,6 +288,8 @@ def world_from_scene(
     fixed: Collection[str] | None = None,
     problem: int = 0,
     fix_rule: FixRule = "final",
+    steady: bool = False,
+    steadied: Mapping[str, str] | None = None,
 ) -> World:
     """The world of re-arranging ``scene`` into ``target``; its ``start`` state reads ``scene``.
 
@@ -291,15 +297,22 @@ def world_from_scene(
     hand). ``fixed`` names the blocks already final; each must be at its target pose on its target
     supports. Without ``fixed``, every block in place (pose and supports match, supports in place)
     counts as fixed -- the rule for a problem's initial scene. ``fix_rule``: see
-    :mod:`cogmodel.symbolic.rules`.
+    :mod:`cogmodel.symbolic.rules`. ``steady``: whether the Steady and Release moves are offered;
+    ``steadied`` maps hand names to the block each holds still (a hand holds or steadies, not
+    both).
     """
     if fix_rule not in FIX_RULES:
         raise PlanningError(f"unknown fix rule {fix_rule!r} (choose from {', '.join(FIX_RULES)})")
     if len(set(hands)) != len(hands) or not hands:
         raise PlanningError(f"hands must be distinct names, got {hands!r}")
     held = dict(held or {})
+    steadied = dict(steadied or {})
     sc = _Scenes.read(scene, target, fix_rule)
     _check_held(scene, hands, held)
+    _check_held(scene, hands, steadied, "steadied")
+    both = sorted(set(held) & set(steadied)) + sorted(set(held.values()) & set(steadied.values()))
+    if both:
+        raise PlanningError(f"steadied: {', '.join(both)} also in held")
     lands = sc.rigid_lands()
     in_hand = set(held.values())
     if fixed is None:
@@ -308,14 +321,15 @@ def world_from_scene(
         final = _check_fixed(sc, lands, in_hand, fixed)
 
     hand_of = {name: hands.index(hand) for hand, name in held.items()}
+    steadier = {name: hands.index(hand) for hand, name in steadied.items()}
     start: list[Entry] = []
     for n in sc.names:
         if n in final:
-            start.append(FIXED)
+            start.append(Fixed(steadier.get(n)))
         elif n in hand_of:
             start.append(Held(hand_of[n], Status.INITIAL))
         else:
-            start.append(Resting(sc.supports[n], Status.INITIAL))
+            start.append(Resting(sc.supports[n], Status.INITIAL, steadier.get(n)))
     names = sc.names
     return World(
         problem=problem,
@@ -336,11 +350,17 @@ def world_from_scene(
         angle_tolerance=sc.tol.angle,
         fix_rule=fix_rule,
         rel_conflicts=frozenset(sc.rel_conflicts()),
+        steady=steady,
     )
 
 
-def world(problem: Problem, hands: tuple[str, ...] = HANDS, fix_rule: FixRule = "final") -> World:
+def world(
+    problem: Problem,
+    hands: tuple[str, ...] = HANDS,
+    fix_rule: FixRule = "final",
+    steady: bool = False,
+) -> World:
     """The world of a problem, starting from its initial scene."""
     return world_from_scene(
-        problem.initial, problem.target, hands, problem=problem.id, fix_rule=fix_rule
+        problem.initial, problem.target, hands, problem=problem.id, fix_rule=fix_rule, steady=steady
     )
