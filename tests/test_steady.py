@@ -9,6 +9,7 @@ import hashlib
 import numpy as np
 import pytest
 
+from cogmodel.cli import main
 from cogmodel.geometry.keyframes import probes
 from cogmodel.geometry.motion import execute
 from cogmodel.geometry.trajectory import TrajectorySettings
@@ -65,6 +66,15 @@ def test_with_steadying_off_every_plan_set_is_unchanged() -> None:
                 h.update(repr(plan).encode())
                 n += 1
     assert (n, h.hexdigest()) == (508 + 623, ENUMERATION_BEFORE)
+
+
+def test_plans_command_shows_the_steadying_solutions(capsys: pytest.CaptureFixture) -> None:
+    assert main(["plans", "14", "--set", "efficient", "--steady"]) == 0
+    out = capsys.readouterr().out
+    assert "1 one-hand and 1 two-hand solutions" in out
+    assert (
+        "1 Steady(Y, handL) | 2 Grasp(B, handR) | 3 Fix(B, Y, handR) | 4 Release(Y, handL)" in out
+    )
 
 
 def test_steady_and_release_preconditions() -> None:

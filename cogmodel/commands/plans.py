@@ -34,6 +34,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         default="final",
         help="final: Fix only onto final supports (default); relative: the paper's Fig. 3C/D",
     )
+    parser.add_argument(
+        "--steady",
+        action="store_true",
+        help="also offer Steady/Release, a free hand holding a block still (beyond the paper; "
+        "the plan set of the *-steady variants)",
+    )
     parser.add_argument("--seed", type=integer(0), default=0, help="MCTS seed")
     parser.add_argument(
         "--max-extra-moves",
@@ -133,6 +139,7 @@ def run(args: argparse.Namespace) -> int:
             budget=budget,
             fix_rule=args.fix_rule,
             max_extra_moves=args.max_extra_moves,
+            steady=args.steady,
         )
         _note_incomplete(sols)
         return sols
