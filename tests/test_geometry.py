@@ -343,9 +343,11 @@ def test_a_segment_off_only_by_its_linearised_waypoints_converges_with_one_progr
 
 
 def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
-    """``_Program.solve`` hands cvxpy's canonical form, reduced, to Clarabel and reads the joints
-    back itself: the same joints and optimum as cvxpy's ``Problem.solve``, for a feasible hard
-    program and for an elastic one (problem 17's tower swap needs both)."""
+    """``Program.solve`` builds the canonical data itself, hands it reduced to Clarabel and
+    reads the joints back: the data are exactly cvxpy's for the program's cvxpy model (every
+    entry, row and column, so the same solve), and the joints and optimum those of cvxpy's
+    ``Problem.solve``, for a feasible hard program and for an elastic one (problem 17's tower
+    swap needs both)."""
     import cvxpy as cp
 
     from cogmodel.geometry import qp, trajectory
@@ -361,22 +363,41 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
 
     def checking(self, elastic: bool = False) -> str:
         status = solve(self, elastic)
+        model, x = self.model(elastic)
+        ours, ref = self.data(elastic), qp.problem_data(model, x)
+        assert (ours.zero, ours.nonneg, ours.read, ours.offset) == (
+            ref.zero,
+            ref.nonneg,
+            ref.read,
+            ref.offset,
+        )
+        assert np.array_equal(ours.b, ref.b) and np.array_equal(ours.c, ref.c)
+        for a, b in ((ours.A, ref.A), (ours.P, ref.P)):
+            assert a.shape == b.shape and (a != b).nnz == 0
+        mine, theirs = qp.reduce(*_reducible(ours)), qp.reduce(*_reducible(ref))
+        for a, b in ((mine.A, theirs.A), (mine.P, theirs.P)):
+            assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
+            assert np.array_equal(a.data, b.data)
+        assert qp.solve_data(ref).objective == self.objective or status != "optimal"
         if status == "optimal" and elastic not in checked:
-            problem = self.elastic if elastic else self.problem
             settings = {**qp.CLARABEL_SETTINGS, "input_sparse_dropzeros": True}
-            problem.solve(solver=cp.CLARABEL, **settings)
-            assert problem.status == "optimal"
+            model.solve(solver=cp.CLARABEL, **settings)
+            assert model.status == "optimal"
             # Equal within the solver's 1e-6 gap: the reduced program's interior-point path
             # differs, and a flat optimum leaves the joints free by up to ~1e-4 rad (well
             # below the SCP's 1 mm); a misread column would be off by tenths of a radian.
-            assert np.allclose(self.Q.value, self.solution, atol=1e-3)
-            assert math.isclose(problem.value, self.objective, rel_tol=1e-5, abs_tol=1e-8)
+            assert np.allclose(x.value.reshape(self.solution.shape), self.solution, atol=1e-3)
+            assert math.isclose(model.value, self.objective, rel_tol=1e-5, abs_tol=1e-8)
             checked.add(elastic)
         return status
 
     monkeypatch.setattr(program.Program, "solve", checking)
     assert execute(plan, problem).feasible
     assert checked == {False, True}
+
+
+def _reducible(data):
+    return data.P, data.c, data.A, data.b, data.zero, data.nonneg
 
 
 def _first_guess(monkeypatch, problem, plan):
@@ -616,3 +637,16 @@ def test_fingertips_stay_above_the_table():
     rob = robot()
     tips = [rob.hand_pose(q, arm)[0][2] for q in motion.trajectory for arm in ARMS]
     assert min(tips) > -1e-3
+
+
+def test_kinematics_of_a_whole_path_in_numpy_are_darts():
+    """``Robot.frames`` (the chain's product in numpy, for whole trajectories) gives DART's
+    grasp centre, rotation and Jacobians at every step, for both arms, within rounding."""
+    rob = robot()
+    rng = np.random.default_rng(7)
+    Q = rob.home() + rng.uniform(-1.5, 1.5, size=(25, rob.n))
+    for arm in ARMS:
+        batch = rob.frames(Q, arm)
+        for t, q in enumerate(Q):
+            for ours, dart_value in zip(batch, rob.kinematics(q, arm), strict=True):
+                assert np.allclose(ours[t], dart_value, rtol=0, atol=1e-12)

@@ -17,13 +17,12 @@ made results depend on the order plans were solved in (reports must not).
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
 
 import clarabel
 import cvxpy as cp
 import numpy as np
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
+from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 from scipy import sparse
 
@@ -107,32 +106,61 @@ class Solution:
     objective: float = np.inf
 
 
-def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
-    """Solve ``problem`` at its current Parameter values with Clarabel; ``variable``'s value."""
+@dataclass(frozen=True)
+class Data:
+    """A conic program as cvxpy hands it to Clarabel: ``min 1/2 x'Px + c'x + offset  s.t.
+    Ax + s = b``, s in ``zero`` equalities then ``nonneg`` inequalities; ``read``: the columns
+    of the variable the caller wants back."""
+
+    P: sparse.spmatrix
+    c: np.ndarray
+    A: sparse.spmatrix
+    b: np.ndarray
+    zero: int
+    nonneg: int
+    read: slice
+    offset: float = 0.0
+
+
+def problem_data(problem: cp.Problem, variable: cp.Variable) -> Data:
+    """cvxpy's canonical data of ``problem`` at its current Parameter values."""
     data, _, inverse = problem.get_problem_data(cp.CLARABEL)
     dims = data[ConicSolver.DIMS]
-    red = reduce(
+    if dims.soc or dims.psd or dims.exp or dims.p3d:
+        raise ValueError("only equality and inequality rows are supported")
+    start = data[cp.settings.PARAM_PROB].var_id_to_col[variable.id]
+    return Data(
         data[cp.settings.P],
         data[cp.settings.C],
         data[cp.settings.A],
         data[cp.settings.B],
         dims.zero,
         dims.nonneg,
+        slice(start, start + variable.size),
+        inverse[-1][cp.settings.OFFSET],
     )
-    reduced_dims = copy.copy(dims)
-    reduced_dims.nonneg = red.nonneg
+
+
+def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
+    """Solve ``problem`` at its current Parameter values with Clarabel; ``variable``'s value."""
+    out = solve_data(problem_data(problem, variable))
+    if out.value is None:
+        return out
+    return Solution(out.status, out.value.reshape(variable.shape, order="F"), out.objective)
+
+
+def solve_data(data: Data) -> Solution:
+    """Solve a program's canonical data with Clarabel, reduced first (:func:`reduce`)."""
+    red = reduce(data.P, data.c, data.A, data.b, data.zero, data.nonneg)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     for key, value in CLARABEL_SETTINGS.items():
         setattr(settings, key, value)
+    cones = [clarabel.ZeroConeT(red.zero)] if red.zero else []
+    cones += [clarabel.NonnegativeConeT(red.nonneg)] if red.nonneg else []
     try:
         result = clarabel.DefaultSolver(
-            sparse.triu(red.P).tocsc(),
-            red.c,
-            red.A,
-            red.b,
-            dims_to_solver_cones(reduced_dims),
-            settings,
+            sparse.triu(red.P).tocsc(), red.c, red.A, red.b, cones, settings
         ).solve()
     except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
         return Solution(f"solver error: {exc}")
@@ -141,8 +169,6 @@ def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
         return Solution(f"solver error: Clarabel {result.status}")
     if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
         return Solution(status)
-    x = np.zeros(len(data[cp.settings.C]))
+    x = np.zeros(len(data.c))
     x[red.columns] = result.x
-    start = data[cp.settings.PARAM_PROB].var_id_to_col[variable.id]
-    value = x[start : start + variable.size].reshape(variable.shape, order="F")
-    return Solution(status, value, result.obj_val + inverse[-1][cp.settings.OFFSET])
+    return Solution(status, x[data.read], result.obj_val + data.offset)

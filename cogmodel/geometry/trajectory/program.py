@@ -43,94 +43,242 @@ def max_steps(n_arms: int, settings: TrajectorySettings) -> np.ndarray:
 
 
 class Program:
-    """The parametrised QP for a structure; re-solved with new Parameter values each iteration.
+    """The QP of a structure, re-solved with new parameter values each iteration.
 
-    Written so that cvxpy hands Clarabel the QP as it is: the smoothness cost is one constant
+    The parameters are plain arrays (``q0``, ``lo``, ``hi``, ``end_A`` ... ``p``) that the SCP
+    loop sets. :meth:`model` is the program as cvxpy states it (the definition, at the current
+    values); :meth:`data` builds the same canonical data Clarabel gets from cvxpy -- the same
+    entries in the same rows, columns and order, which a test checks -- directly from the
+    arrays into a sparsity pattern fixed per structure. That spares cvxpy's compilation of
+    each structure (0.7 s for two arms, mostly its parametrised elementwise products) and its
+    per-solve assembly (7 ms of a 14 ms solve).
+
+    Written so that the QP is as cvxpy would hand it over: the smoothness cost is one constant
     quadratic form of the joint vector, limits are two-sided linear rows (``abs`` would add an
     auxiliary variable per entry), and only the planarity residuals get auxiliary variables.
     """
 
     def __init__(self, n_arms: int, rows: int, depart: tuple[bool, ...], arrive, settings):
-        T, k, n = settings.steps, settings.waypoint_steps, 6 * n_arms
+        T, n = settings.steps, 6 * n_arms
+        self.T, self.n, self.k, self.m = T, n, settings.waypoint_steps, 2 * n_arms
         self.rows = rows  # collision rows per step
+        self.depart, self.arrive = tuple(depart), tuple(arrive)
+        self.out_of_plane = settings.out_of_plane
         self.solution: np.ndarray | None = None  # the joints (T+1, n) of the last solve
         self.objective = np.inf  # and its optimum
-        self.x = cp.Variable((T + 1) * n)
-        self.Q = cp.reshape(self.x, (T + 1, n), order="C")
-        self.q0 = cp.Parameter(n)
+        self.q0 = np.zeros(n)
         # Joint limits intersected with the trust region around the last iterate, per step.
-        self.lo = cp.Parameter((T + 1, n))
-        self.hi = cp.Parameter((T + 1, n))
+        self.lo = np.zeros((T + 1, n))
+        self.hi = np.zeros((T + 1, n))
         self.limits: tuple[np.ndarray, np.ndarray] = (np.empty(n), np.empty(n))
-        self.end_A = [cp.Parameter((6, 6)) for _ in range(n_arms)]
-        self.end_c = [cp.Parameter(6) for _ in range(n_arms)]
-        self.dep_A = [cp.Parameter((3, 6)) if d else None for d in depart]
-        self.dep_c = [cp.Parameter(3) if d else None for d in depart]
-        self.arr_A = [cp.Parameter((3, 6)) if a else None for a in arrive]
-        self.arr_c = [cp.Parameter(3) if a else None for a in arrive]
-        # One Parameter per kind, sliced per step: fewer Parameters, less cvxpy overhead.
-        m = 2 * n_arms
-        self.G = cp.Parameter(((T - 1) * rows, n))
-        self.h = cp.Parameter((T - 1) * rows)
-        self.P = cp.Parameter(((T - 1) * m, n))
-        self.p = cp.Parameter((T - 1) * m)
-        Q = self.Q
-        residual = cp.Variable((T - 1) * m)
+        self.end_A = [np.zeros((6, 6)) for _ in range(n_arms)]
+        self.end_c = [np.zeros(6) for _ in range(n_arms)]
+        self.dep_A = [np.zeros((3, 6)) if d else None for d in depart]
+        self.dep_c = [np.zeros(3) if d else None for d in depart]
+        self.arr_A = [np.zeros((3, 6)) if a else None for a in arrive]
+        self.arr_c = [np.zeros(3) if a else None for a in arrive]
+        # One array per kind, a block of rows per inner step (t = 1..T-1).
+        self.G = np.zeros(((T - 1) * rows, n))
+        self.h = np.zeros((T - 1) * rows)
+        self.P = np.zeros(((T - 1) * self.m, n))
+        self.p = np.zeros((T - 1) * self.m)
         self.smoothness = smoothness(T, n)
-        self.out_of_plane = settings.out_of_plane
-        objective = cp.quad_form(self.x, self.smoothness, assume_PSD=True) + (
+        self.vstep = np.ones((T, 1)) @ max_steps(n_arms, settings).reshape(1, n)
+        self._layout = {elastic: _Layout(self, elastic) for elastic in (False, True)}
+
+    def model(self, elastic: bool = False) -> tuple[cp.Problem, cp.Variable]:
+        """The program (or its elastic form) in cvxpy at the current values, and its joints."""
+        T, k, n, m, rows = self.T, self.k, self.n, self.m, self.rows
+        x = cp.Variable((T + 1) * n)
+        Q = cp.reshape(x, (T + 1, n), order="C")
+        residual = cp.Variable((T - 1) * m)
+        objective = cp.quad_form(x, self.smoothness, assume_PSD=True) + (
             PLANAR_WEIGHT * cp.sum_squares(residual)
         )
-        vstep = np.ones((T, 1)) @ max_steps(n_arms, settings).reshape(1, n)
         step = Q[1:] - Q[:-1]
-        cons = [
-            Q[0] == self.q0,
-            self.lo <= Q,
-            self.hi >= Q,
-            step <= vstep,
-            step >= -vstep,
-        ]
-        for a in range(n_arms):
+        cons = [Q[0] == self.q0, self.lo <= Q, self.hi >= Q, step <= self.vstep]
+        cons.append(step >= -self.vstep)
+        for a in range(n // 6):
             sl = slice(6 * a, 6 * a + 6)
             cons.append(self.end_A[a] @ Q[T, sl] == self.end_c[a])
-            if depart[a]:
+            if self.depart[a]:
                 cons.append(self.dep_A[a] @ Q[k, sl] == self.dep_c[a])
-            if arrive[a]:
+            if self.arrive[a]:
                 cons.append(self.arr_A[a] @ Q[T - k, sl] == self.arr_c[a])
         # Row r of G and P acts on the joints of its own step: one elementwise product with the
-        # steps repeated, not a constraint per step (fewer constraints, less cvxpy overhead).
+        # steps repeated, not a constraint per step.
         inner = Q[1:T]
-        cons.append(
-            residual == cp.sum(cp.multiply(self.P, _repeat_rows(T - 1, m) @ inner), axis=1) - self.p
-        )
+        planar = cp.sum(cp.multiply(self.P, _repeat_rows(T - 1, m) @ inner), axis=1)
+        cons.append(residual == planar - self.p)
         clearance = cp.sum(cp.multiply(self.G, _repeat_rows(T - 1, rows) @ inner), axis=1)
-        self.problem = cp.Problem(cp.Minimize(objective), [*cons, clearance >= self.h])
-        # Its elastic form (same Parameters): every collision row may be violated at an exact
-        # L1 price, so that an iterate whose linearisation has no collision-free step within
-        # the trust region still moves to the least-violating one (SNOPT's elastic mode).
-        # Its planarity residuals are priced the same way beyond half the allowed tilt: else
-        # the price makes turning a loaded hand out of the image plane (which its
-        # linearisation underrates) the cheap way out of the collision rows.
+        if not elastic:
+            return cp.Problem(cp.Minimize(objective), [*cons, clearance >= self.h]), x
+        # The elastic form: every collision row may be violated at an exact L1 price, so that
+        # an iterate whose linearisation has no collision-free step within the trust region
+        # still moves to the least-violating one (SNOPT's elastic mode). Its planarity
+        # residuals are priced the same way beyond half the allowed tilt: else the price makes
+        # turning a loaded hand out of the image plane (which its linearisation underrates) the
+        # cheap way out of the collision rows.
         slack = cp.Variable((T - 1) * rows, nonneg=True)
         tilt = cp.Variable((T - 1) * m, nonneg=True)
-        self.elastic = cp.Problem(
+        free = TILT_FREE * self.out_of_plane
+        problem = cp.Problem(
             cp.Minimize(objective + ELASTIC_PRICE * (cp.sum(slack) + cp.sum(tilt))),
             [
                 *cons,
                 clearance + slack >= self.h,
-                residual <= TILT_FREE * settings.out_of_plane + tilt,
-                residual >= -TILT_FREE * settings.out_of_plane - tilt,
+                residual <= free + tilt,
+                residual >= -free - tilt,
             ],
         )
+        return problem, x
+
+    def data(self, elastic: bool = False) -> qp.Data:
+        """The canonical data of :meth:`model` at the current values, as cvxpy gives it to
+        Clarabel (``Ax + s = b``, equalities first), built from the arrays."""
+        return self._layout[elastic].data(self)
 
     def solve(self, elastic: bool = False) -> str:
-        """Solve at the current Parameter values (see :mod:`cogmodel.geometry.qp`): the status
+        """Solve at the current values (see :mod:`cogmodel.geometry.qp`): the status
         ("optimal", "infeasible", ...), with the joints (T+1, n) left in ``solution`` and the
         optimum in ``objective``."""
-        out = qp.solve(self.elastic if elastic else self.problem, self.x)
-        self.solution = None if out.value is None else out.value.reshape(self.Q.shape)
+        out = qp.solve_data(self.data(elastic))
+        self.solution = None if out.value is None else out.value.reshape(self.T + 1, self.n)
         self.objective = out.objective
         return out.status
+
+
+class _Layout:
+    """Where each parameter's entries go in the program's canonical data, fixed per structure.
+
+    Rows and columns in cvxpy's order: the variables (joints x, planarity residuals, then the
+    elastic slacks and tilts); the equalities (start, then per arm its end, depart and arrive
+    rows, then the residuals' definitions), then the inequalities (in the elastic form first the
+    slacks' and tilts' signs), each block of a matrix-shaped constraint column-major. The
+    entries of A are listed block by block (:meth:`values` in the same order) and put into
+    compressed-column order by one fixed permutation.
+    """
+
+    def __init__(self, prog: Program, elastic: bool) -> None:
+        T, k, n, m, rows = prog.T, prog.k, prog.n, prog.m, prog.rows
+        R = T - 1
+        N = (T + 1) * n
+        res = N + np.arange(R * m)  # residual columns
+        slack = N + R * m + np.arange(R * rows)
+        tilt = N + R * m + R * rows + np.arange(R * m)
+        self.n_x = N
+        self.n_vars = N + R * m + (R * (rows + m) if elastic else 0)
+        entries: list[tuple[np.ndarray, np.ndarray]] = []  # (row, column) per block
+        row = 0
+
+        def block(r: np.ndarray, c: np.ndarray) -> None:
+            entries.append((row + r, c))
+
+        def x_of(t: np.ndarray, j: np.ndarray) -> np.ndarray:
+            return t * n + j
+
+        # Equalities: the start, each arm's end (and waypoint) rows, the residuals.
+        block(np.arange(n), x_of(0, np.arange(n)))
+        row += n
+        self.arm_rows = []
+        for a in range(n // 6):
+            for step, on, size in (
+                (T, True, 6),
+                (k, prog.depart[a], 3),
+                (T - k, prog.arrive[a], 3),
+            ):
+                if on:
+                    r, c = np.divmod(np.arange(size * 6), 6)  # row-major over (row, joint)
+                    block(r, x_of(step, 6 * a + c))
+                    row += size
+        r, c = np.divmod(np.arange(R * m * n), n)
+        block(np.arange(R * m), res)
+        block(r, x_of(r // m + 1, c))
+        row += R * m
+        self.zero = row
+        if elastic:
+            block(np.arange(R * rows), slack)
+            row += R * rows
+            block(np.arange(R * m), tilt)
+            row += R * m
+        # Inequalities: limits (column-major over (step, joint)), velocities, clearances.
+        t, j = np.arange((T + 1) * n) % (T + 1), np.arange((T + 1) * n) // (T + 1)
+        for _ in range(2):
+            block(np.arange((T + 1) * n), x_of(t, j))
+            row += (T + 1) * n
+        t, j = np.arange(T * n) % T, np.arange(T * n) // T
+        for _ in range(2):
+            block(np.arange(T * n), x_of(t + 1, j))
+            block(np.arange(T * n), x_of(t, j))
+            row += T * n
+        r, c = np.divmod(np.arange(R * rows * n), n)
+        block(r, x_of(r // max(rows, 1) + 1, c))
+        if elastic:
+            block(np.arange(R * rows), slack)
+            row += R * rows
+            for _ in range(2):
+                block(np.arange(R * m), res)
+                block(np.arange(R * m), tilt)
+                row += R * m
+        else:
+            row += R * rows
+        self.nonneg = row - self.zero
+        self.m_rows = row
+        r = np.concatenate([e[0] for e in entries])
+        c = np.concatenate([e[1] for e in entries])
+        self.order = np.lexsort((r, c))  # compressed-column order
+        self.indices = r[self.order]
+        self.indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.n_vars))])
+        self.elastic = elastic
+        P = sparse.block_diag(
+            [2.0 * prog.smoothness, sparse.identity(R * m) * (2.0 * PLANAR_WEIGHT)]
+        )
+        self.P = sparse.block_diag([P, sparse.csc_matrix((self.n_vars - P.shape[0],) * 2)])
+        self.P = sparse.csc_matrix(self.P)
+        self.c = np.zeros(self.n_vars)
+        if elastic:
+            self.c[N + R * m :] = ELASTIC_PRICE
+
+    def data(self, prog: Program) -> qp.Data:
+        T, n, m, rows = prog.T, prog.n, prog.m, prog.rows
+        R = T - 1
+        vals = [np.ones(n)]
+        b = [prog.q0]
+        for a in range(n // 6):
+            for A, c in (
+                (prog.end_A[a], prog.end_c[a]),
+                (prog.dep_A[a], prog.dep_c[a]),
+                (prog.arr_A[a], prog.arr_c[a]),
+            ):
+                if A is not None:
+                    vals.append(A.ravel())
+                    b.append(c)
+        vals += [np.ones(R * m), -prog.P.ravel()]
+        b.append(-prog.p)
+        if self.elastic:
+            vals.append(-np.ones(R * (rows + m)))
+            b.append(np.zeros(R * (rows + m)))
+        size = (T + 1) * n
+        vals += [-np.ones(size), np.ones(size)]
+        b += [-prog.lo.ravel(order="F"), prog.hi.ravel(order="F")]
+        vs = prog.vstep.ravel(order="F")
+        vals += [np.ones(T * n), -np.ones(T * n), -np.ones(T * n), np.ones(T * n)]
+        b += [vs, vs]
+        vals.append(-prog.G.ravel())
+        if self.elastic:
+            free = np.full(R * m, TILT_FREE * prog.out_of_plane)
+            vals += [-np.ones(R * rows), np.ones(R * m), -np.ones(R * m)]
+            vals += [-np.ones(R * m), -np.ones(R * m)]
+            b += [-prog.h, free, free]
+        else:
+            b.append(-prog.h)
+        A = sparse.csc_matrix(
+            (np.concatenate(vals)[self.order], self.indices, self.indptr),
+            shape=(self.m_rows, self.n_vars),
+        )
+        return qp.Data(
+            self.P, self.c, A, np.concatenate(b), self.zero, self.nonneg, slice(0, self.n_x)
+        )
 
 
 @cache

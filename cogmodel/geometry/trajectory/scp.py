@@ -9,7 +9,7 @@ from functools import cache, lru_cache
 import numpy as np
 
 from cogmodel.geometry.effort import trajectory_effort
-from cogmodel.geometry.frames import compose, planar_hand
+from cogmodel.geometry.frames import compose, planar_hands
 from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.arm_path import EndPoses, Iterate, end_errors
 from cogmodel.geometry.trajectory.constraints import assemble, collision_rows, violations
@@ -49,7 +49,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         st,
     )
     dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
-    prog.q0.value = np.array(spec.q_start)[dofs]
+    prog.q0 = np.array(spec.q_start)[dofs]
     prog.limits = (rob.lower[dofs], rob.upper[dofs])
     # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
     # The guesses share a budget of iterations: a segment no guess can solve (most of them
@@ -81,19 +81,19 @@ def _linearise(
     _, terms = end_errors(spec, it.arms)
     for a, (path, (e_end, dep, arr)) in enumerate(zip(it.arms, terms, strict=True)):
         A = np.vstack([path.ja[T], path.jl[T]])
-        prog.end_A[a].value = A
-        prog.end_c[a].value = A @ path.qa[T] + e_end
+        prog.end_A[a] = A
+        prog.end_c[a] = A @ path.qa[T] + e_end
         if dep is not None:
-            prog.dep_A[a].value = path.jl[k]
-            prog.dep_c[a].value = path.jl[k] @ path.qa[k] + dep
+            prog.dep_A[a] = path.jl[k]
+            prog.dep_c[a] = path.jl[k] @ path.qa[k] + dep
         if arr is not None:
-            prog.arr_A[a].value = path.jl[T - k]
-            prog.arr_c[a].value = path.jl[T - k] @ path.qa[T - k] + arr
+            prog.arr_A[a] = path.jl[T - k]
+            prog.arr_c[a] = path.jl[T - k] @ path.qa[T - k] + arr
     G, h, P, p = rows or assemble(spec, it, collisions, prog.rows)
-    prog.G.value = G.reshape(-1, G.shape[2])
-    prog.h.value = h.reshape(-1)
-    prog.P.value = P.reshape(-1, P.shape[2])
-    prog.p.value = p.reshape(-1)
+    prog.G = G.reshape(-1, G.shape[2])
+    prog.h = h.reshape(-1)
+    prog.P = P.reshape(-1, P.shape[2])
+    prog.p = p.reshape(-1)
     return G, h, P, p
 
 
@@ -144,16 +144,16 @@ def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int)
         qbar = Qfull[:, dofs]
         status = "infeasible"
         if not elastic:
-            prog.lo.value = np.maximum(prog.limits[0], qbar - region)
-            prog.hi.value = np.minimum(prog.limits[1], qbar + region)
+            prog.lo = np.maximum(prog.limits[0], qbar - region)
+            prog.hi = np.minimum(prog.limits[1], qbar + region)
             status = prog.solve()
             if status not in ("optimal", "optimal_inaccurate"):
                 elastic, merit, region = True, _merit(prog, qbar, rows), region * _SHRINK
         # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
         # the velocity limits) may need a wider trust region: widened up to twice.
         for widen in range(_WIDENINGS + 1 if elastic else 0):
-            prog.lo.value = np.maximum(prog.limits[0], qbar - region * _WIDEN**widen)
-            prog.hi.value = np.minimum(prog.limits[1], qbar + region * _WIDEN**widen)
+            prog.lo = np.maximum(prog.limits[0], qbar - region * _WIDEN**widen)
+            prog.hi = np.minimum(prog.limits[1], qbar + region * _WIDEN**widen)
             status = prog.solve(elastic=True)
             if status in ("optimal", "optimal_inaccurate"):
                 break
@@ -275,8 +275,8 @@ def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
     rob = robot()
     hands = {}
     for arm in ARMS:
-        poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
-        hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
+        p, rot, _, _ = rob.frames(Q, arm)
+        hands[arm] = planar_hands(p, rot)
     blocks = {}
     for am in spec.arms:
         for block, rel in am.held:
