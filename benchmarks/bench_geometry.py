@@ -4,10 +4,11 @@ For the minimal one-hand and two-hand plans (the paper's efficient plan set) of 
 ``N_PROBLEMS`` problems of ``problems/paper.toml`` (default 6; 34 is all of them, 63 plans):
 
 * ours: ``execute(plan, problem)`` cold (the keyframe-IK and segment caches cleared), plus our
-  program builds amortised: the cvxpy programs are built and compiled once per process and
-  structure, so the seconds that costs for the benchmark's plans (a first pass over them minus
-  a cold second one) are spread over the plans of a full prediction (the paper's efficient
-  plan set of all 34 problems, counted here) and that share is added to each plan's time;
+  program builds amortised: the programs are built once per process and structure (their
+  fixed sparsity patterns), so the seconds that costs for the benchmark's plans (a first pass
+  over them minus a cold second one) are spread over the plans of a full prediction (the
+  paper's efficient plan set of all 34 problems, counted here) and that share is added to each
+  plan's time;
 * KOMO: the same problem (see ``komo_problem.py``: our keyframes and waypoints as targets and as
   the initialisation's knots, carried blocks as passengers, the same collision pairs and
   margins), timed from building the KOMO problem to the NLP solver's return (the rai Config,
@@ -75,9 +76,9 @@ def recorded(plan, problem):
 
 
 def build_seconds(plans) -> float:
-    """Seconds our solver spends once per process on these plans: building and compiling (cvxpy
-    canonicalises a program at its first solve) the programs they need, and any other
-    first-call work: a first pass over the plans minus a second, cold one (caches cleared)."""
+    """Seconds our solver spends once per process on these plans: building the programs they
+    need (their sparsity patterns), and any other first-call work: a first pass over the plans
+    minus a second, cold one (caches cleared)."""
     t0 = time.perf_counter()
     for plan, problem in plans:
         execute(plan, problem)

@@ -1,15 +1,18 @@
-"""Solving a parametrised cvxpy QP with Clarabel: cvxpy's canonical form, reduced, solved anew.
+"""Solving a QP's canonical data with Clarabel: cvxpy's conic form (:class:`Data`), reduced,
+solved anew.
 
-cvxpy applies the current Parameter values to the canonical form it built once
-(``Problem.get_problem_data``, DPP), and Clarabel solves that data directly. Two things are
-left out of the usual ``Problem.solve``:
+The data come either from cvxpy (:func:`problem_data`: ``Problem.get_problem_data`` applies the
+current Parameter values to the canonical form it built once, DPP) or, for the trajectory
+programs, straight from numpy into the same rows and columns
+(:meth:`~cogmodel.geometry.trajectory.program.Program.data`, checked against cvxpy's). Two
+things are left out of the usual ``Problem.solve``:
 
 * cvxpy's mapping of every primal and dual value back onto its expressions (2 ms of a 14 ms
   trajectory solve): the caller reads one variable's value;
 * the parts of the program that cannot matter (:func:`reduce`): explicit zeros (the dense
-  Parameters' Jacobian rows are half zeros), rows without coefficients, and variables that
-  only bound themselves (the elastic slack of a void collision row), which would otherwise
-  go through every interior-point iteration.
+  Jacobian rows are half zeros), rows without coefficients, and variables that only bound
+  themselves (the elastic slack of a void collision row), which would otherwise go through
+  every interior-point iteration.
 
 A new Clarabel solver each time: a reused one keeps the equilibration of its first data, which
 made results depend on the order plans were solved in (reports must not).

@@ -7,9 +7,10 @@ iteration solves a quadratic program around the previous trajectory:
   motion starts and ends at rest), plus a penalty keeping a loaded hand's closing axis along
   world y, so that held blocks stay in the image plane (checked: at most ``out_of_plane`` rad);
 * joint position and velocity limits; the start fixed; a trust region around the last iterate;
-* forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
-  (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
-  the grasp direction) ``k`` steps from either end;
+* forward kinematics (the DART robot's chain, in numpy for whole paths) linearised with its
+  Jacobians: the hand at its keyframe pose at the end (position and orientation), and at a
+  depart and an arrive waypoint (lift off / approach along the grasp direction) ``k`` steps
+  from either end;
 * linearised half-spaces keeping the palm and wrist spheres (``clearance`` away), and every
   corner of each held block (``tolerance`` away, so that linearisation errors stay within it),
   out of the blocks on the table and above the table, and the fingertips above the table (they
@@ -43,9 +44,10 @@ other, one above the other or side by side (see ``_passing_options``; an option 
 via points are out of reach goes without any, see ``_joint_path``); a guess whose via point
 may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
 guesses of a segment share twice one guess's iterations, and only when every guess tried fails
-is the segment infeasible, with the first guess's reason. Programs are built once per
-structure (moving arms, held blocks, obstacles, waypoints) with cvxpy Parameters and re-solved;
-whole segments are cached by their (hashable) inputs, with their effort and work.
+is the segment infeasible, with the first guess's reason. Programs are stated in cvxpy and
+built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity pattern
+that each iteration fills from numpy (the same data cvxpy would give Clarabel); whole segments
+are cached by their (hashable) inputs, with their effort and work.
 
 Modules: :mod:`.segment` (settings, inputs and result of a segment), :mod:`.program` (the QP
 template), :mod:`.arm_path` (kinematics of an iterate), :mod:`.contacts` (what touches what at

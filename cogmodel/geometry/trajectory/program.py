@@ -1,5 +1,5 @@
-"""The quadratic program of one SCP iteration, as a cvxpy template with Parameters (built
-once per structure and re-solved), and its elastic form."""
+"""The quadratic program of one SCP iteration, stated in cvxpy and built from numpy into a
+sparsity pattern fixed per structure (built once and re-solved), and its elastic form."""
 
 from __future__ import annotations
 

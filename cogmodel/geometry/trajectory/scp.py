@@ -73,7 +73,7 @@ def solve_segment(spec: SegmentSpec) -> Segment:
 def _linearise(
     spec, prog: Program, it: Iterate, collisions: CollisionSet, rows: tuple | None = None
 ) -> tuple:
-    """Set the program's Parameters to the linearisation around the iterate; return its
+    """Set the program's parameters to the linearisation around the iterate; return its
     collision and planarity rows (G, h, P, p), whose values at the iterate are exact (``rows``:
     those rows if already assembled)."""
     st = spec.settings
