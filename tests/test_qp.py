@@ -55,3 +55,9 @@ def test_solve_reads_the_variable_as_cvxpy_would_and_reports_infeasibility():
     infeasible = cp.Problem(cp.Minimize(cost), [x >= floor[0] + 1, x <= floor[1]])
     out = qp.solve(infeasible, x)
     assert out.status == "infeasible" and out.value is None and out.objective == math.inf
+
+
+def test_clarabel_statuses_are_named_as_cvxpy_names_them():
+    from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
+
+    assert qp.STATUS == CLARABEL.STATUS_MAP

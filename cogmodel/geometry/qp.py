@@ -21,13 +21,14 @@ made results depend on the order plans were solved in (reports must not).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import clarabel
-import cvxpy as cp
 import numpy as np
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
-from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 from scipy import sparse
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 #: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
 #: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
@@ -40,6 +41,24 @@ CLARABEL_SETTINGS = {
     "tol_feas": 1e-6,
     "iterative_refinement_enable": False,
 }
+
+
+#: Clarabel's statuses by cvxpy's names (its ``CLARABEL.STATUS_MAP``, which a test compares):
+#: written out so that the solving processes need not import cvxpy (2 s each).
+STATUS = {
+    "Solved": "optimal",
+    "PrimalInfeasible": "infeasible",
+    "DualInfeasible": "unbounded",
+    "AlmostSolved": "optimal_inaccurate",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+    "MaxIterations": "user_limit",
+    "MaxTime": "user_limit",
+    "NumericalError": "solver_error",
+    "InsufficientProgress": "solver_error",
+    "Unsolved": "solver_error",
+}
+_SOLVED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -127,6 +146,9 @@ class Data:
 
 def problem_data(problem: cp.Problem, variable: cp.Variable) -> Data:
     """cvxpy's canonical data of ``problem`` at its current Parameter values."""
+    import cvxpy as cp
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
     data, _, inverse = problem.get_problem_data(cp.CLARABEL)
     dims = data[ConicSolver.DIMS]
     if dims.soc or dims.psd or dims.exp or dims.p3d:
@@ -167,10 +189,10 @@ def solve_data(data: Data) -> Solution:
         ).solve()
     except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
         return Solution(f"solver error: {exc}")
-    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.settings.SOLVER_ERROR)
-    if status == cp.settings.SOLVER_ERROR:
+    status = STATUS.get(str(result.status), "solver_error")
+    if status == "solver_error":
         return Solution(f"solver error: Clarabel {result.status}")
-    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+    if status not in _SOLVED:
         return Solution(status)
     x = np.zeros(len(data.c))
     x[red.columns] = result.x

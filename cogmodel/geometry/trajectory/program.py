@@ -4,14 +4,17 @@ sparsity pattern fixed per structure (built once and re-solved), and its elastic
 from __future__ import annotations
 
 from functools import cache
+from typing import TYPE_CHECKING
 
-import cvxpy as cp
 import numpy as np
 from scipy import sparse
 
 from cogmodel.geometry import qp
 from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.segment import TrajectorySettings
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 PLANAR_WEIGHT = 1.0
 #: Price per metre of a violated collision row in the elastic program: far above what a
@@ -87,7 +90,10 @@ class Program:
         self._layout = {elastic: _Layout(self, elastic) for elastic in (False, True)}
 
     def model(self, elastic: bool = False) -> tuple[cp.Problem, cp.Variable]:
-        """The program (or its elastic form) in cvxpy at the current values, and its joints."""
+        """The program (or its elastic form) in cvxpy at the current values, and its joints
+        (cvxpy imported here: the solving processes do not need it)."""
+        import cvxpy as cp
+
         T, k, n, m, rows = self.T, self.k, self.n, self.m, self.rows
         x = cp.Variable((T + 1) * n)
         Q = cp.reshape(x, (T + 1, n), order="C")
