@@ -161,8 +161,8 @@ class _Layout:
     elastic slacks and tilts); the equalities (start, then per arm its end, depart and arrive
     rows, then the residuals' definitions), then the inequalities (in the elastic form first the
     slacks' and tilts' signs), each block of a matrix-shaped constraint column-major. The
-    entries of A are listed block by block (:meth:`values` in the same order) and put into
-    compressed-column order by one fixed permutation.
+    entries of A are listed block by block (:meth:`data` gives their values in that order)
+    and put into compressed-column order by one fixed permutation.
     """
 
     def __init__(self, prog: Program, elastic: bool) -> None:
@@ -186,7 +186,6 @@ class _Layout:
         # Equalities: the start, each arm's end (and waypoint) rows, the residuals.
         block(np.arange(n), x_of(0, np.arange(n)))
         row += n
-        self.arm_rows = []
         for a in range(n // 6):
             for step, on, size in (
                 (T, True, 6),
@@ -236,11 +235,11 @@ class _Layout:
         self.indices = r[self.order]
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.n_vars))])
         self.elastic = elastic
-        P = sparse.block_diag(
-            [2.0 * prog.smoothness, sparse.identity(R * m) * (2.0 * PLANAR_WEIGHT)]
-        )
-        self.P = sparse.block_diag([P, sparse.csc_matrix((self.n_vars - P.shape[0],) * 2)])
-        self.P = sparse.csc_matrix(self.P)
+        # 1/2 x'Px: the smoothness form and the squared residuals; the slacks are linear.
+        blocks = [2.0 * prog.smoothness, sparse.identity(R * m) * (2.0 * PLANAR_WEIGHT)]
+        if elastic:
+            blocks.append(sparse.csc_matrix((R * (rows + m),) * 2))
+        self.P = sparse.block_diag(blocks, format="csc")
         self.c = np.zeros(self.n_vars)
         if elastic:
             self.c[N + R * m :] = ELASTIC_PRICE
