@@ -637,16 +637,3 @@ def test_fingertips_stay_above_the_table():
     rob = robot()
     tips = [rob.hand_pose(q, arm)[0][2] for q in motion.trajectory for arm in ARMS]
     assert min(tips) > -1e-3
-
-
-def test_kinematics_of_a_whole_path_in_numpy_are_darts():
-    """``Robot.frames`` (the chain's product in numpy, for whole trajectories) gives DART's
-    grasp centre, rotation and Jacobians at every step, for both arms, within rounding."""
-    rob = robot()
-    rng = np.random.default_rng(7)
-    Q = rob.home() + rng.uniform(-1.5, 1.5, size=(25, rob.n))
-    for arm in ARMS:
-        batch = rob.frames(Q, arm)
-        for t, q in enumerate(Q):
-            for ours, dart_value in zip(batch, rob.kinematics(q, arm), strict=True):
-                assert np.allclose(ours[t], dart_value, rtol=0, atol=1e-12)

@@ -48,13 +48,6 @@ def planar_hand(position: np.ndarray, rotation: np.ndarray) -> Pose:
     return Pose(float(position[0]), float(position[2]), math.atan2(approach[0], -approach[2]))
 
 
-def planar_hands(positions: np.ndarray, rotations: np.ndarray) -> np.ndarray:
-    """:func:`planar_hand` of many poses (N, 3) and (N, 3, 3): rows (x, z, angle)."""
-    approach = rotations[:, :, 2]
-    angle = np.arctan2(approach[:, 0], -approach[:, 2])
-    return np.stack([positions[:, 0], positions[:, 2], angle], axis=1)
-
-
 def wrap(angle: float) -> float:
     """The angle in (-pi, pi]."""
     return math.remainder(angle, 2 * math.pi)

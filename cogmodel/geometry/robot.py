@@ -146,9 +146,6 @@ class Robot:
         self.ee_offset = np.array([0.0, -(spec.hand[0] + spec.finger[0]), 0.0])
         self.palm_offset = np.array([0.0, -spec.hand[0], 0.0])
         self._dofs: dict[str, np.ndarray] = {}
-        #: Per arm, the joints' offsets (6, 3) and axis indices, for :meth:`frames`.
-        self._chain: dict[str, tuple[np.ndarray, list[int]]] = {}
-        self._base = np.array([0.0, spec.torso_y, 0.0])
         for arm in ARMS:
             side = 1.0 if arm == LEFT else -1.0
             parent = torso
@@ -200,7 +197,6 @@ class Robot:
             self._dofs[arm] = np.array(
                 [skel.getDof(f"{arm}_{name}").getIndexInSkeleton() for name in ARM_JOINTS]
             )
-            self._chain[arm] = (np.array(offsets), [int(np.argmax(a)) for a in axes])
         self.n = skel.getNumDofs()
         self.lower = np.array(skel.getPositionLowerLimits())
         self.upper = np.array(skel.getPositionUpperLimits())
@@ -257,44 +253,6 @@ class Robot:
         rot = t.rotation()
         j = self.skeleton.getWorldJacobian(self.ee[arm], self.ee_offset)[:, self._dofs[arm]]
         return rot @ self.ee_offset + t.translation(), rot @ _EE_ROTATION, j[:3], j[3:]
-
-    def frames(
-        self, Q: np.ndarray, arm: str
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`kinematics` at many joint vectors ``Q`` (N, 16) at once: positions (N, 3),
-        rotations (N, 3, 3) and Jacobians (N, 3, 6) each. The chain's product in numpy, for a
-        whole trajectory: one DART query per step costs five times as much (a single query is
-        cheaper in DART). Joint i turns the frame about its coordinate axis at its origin o_i, so
-        its Jacobian columns are that world axis w_i and w_i x (p - o_i)."""
-        offsets, axes = self._chain[arm]
-        qa = np.asarray(Q, dtype=float)[:, self._dofs[arm]]
-        n = len(qa)
-        R = np.empty((n, 3, 3))
-        R[:] = np.eye(3)
-        o = np.empty((n, 3))
-        o[:] = self._base
-        cos, sin = np.cos(qa), np.sin(qa)
-        origins, world_axes = np.empty((6, n, 3)), np.empty((6, n, 3))
-        for i, k in enumerate(axes):
-            if offsets[i].any():
-                o = o + R @ offsets[i]
-            origins[i] = o
-            world_axes[i] = R[:, :, k]
-            a, b = (k + 1) % 3, (k + 2) % 3  # the columns the rotation about axis k mixes
-            c, s = cos[:, i, None], sin[:, i, None]
-            ra, rb = R[:, :, a], R[:, :, b]
-            R[:, :, a], R[:, :, b] = c * ra + s * rb, c * rb - s * ra
-        p = o + R @ self.ee_offset
-        w, d = world_axes, p - origins
-        linear = np.stack(
-            [
-                w[..., 1] * d[..., 2] - w[..., 2] * d[..., 1],
-                w[..., 2] * d[..., 0] - w[..., 0] * d[..., 2],
-                w[..., 0] * d[..., 1] - w[..., 1] * d[..., 0],
-            ],
-            axis=-1,
-        )
-        return p, R @ _EE_ROTATION, w.transpose(1, 2, 0), linear.transpose(1, 2, 0)
 
     def home(self) -> np.ndarray:
         """A relaxed posture: hands open, pointing down 0.28 m above x = +-0.22 in the plane y = 0.

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from cogmodel.geometry.collision import Obstacle, point_clearances, polygon_clearances
-from cogmodel.geometry.frames import compose, hand_goal, planar_hands
+from cogmodel.geometry.frames import compose, hand_goal
 from cogmodel.geometry.ik import rotation_error
 from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.segment import ArmMotion, SegmentSpec
@@ -58,9 +58,15 @@ class ArmPath:
         rob = robot()
         self.dofs = rob.arm_dofs(am.arm)
         self.qa = Q[:, self.dofs]
-        self.p, self.rot, self.ja, self.jl = rob.frames(Q, am.arm)
+        frames = [rob.kinematics(q, am.arm) for q in Q]
+        self.p = np.array([f[0] for f in frames])
+        self.rot = np.array([f[1] for f in frames])
+        self.ja = np.array([f[2] for f in frames])
+        self.jl = np.array([f[3] for f in frames])
         approach = self.rot[:, :, 2]
-        self.hand = planar_hands(self.p, self.rot)
+        self.hand = np.stack(
+            [self.p[:, 0], self.p[:, 2], np.arctan2(approach[:, 0], -approach[:, 2])], axis=1
+        )
         backs = np.array([back for back, _ in probe_offsets()])
         offsets = -approach[:, None, :] * backs[None, :, None]  # (T+1, 2, 3)
         self.probes = self.p[:, None] + offsets
@@ -193,7 +199,7 @@ def end_errors(spec, paths) -> tuple[float, list]:
 
 class EndPoses:
     """Grasp centres, rotations and Jacobians of one arm at the steps its end conditions name
-    (start, waypoints, end); the other steps stay zero."""
+    (start, waypoints, end); the other steps stay zero. A few DART queries, not T + 1."""
 
     def __init__(self, am: ArmMotion, Q: np.ndarray, steps: tuple[int, ...]) -> None:
         rob = robot()
@@ -201,5 +207,5 @@ class EndPoses:
         self.rot = np.zeros((len(Q), 3, 3))
         self.ja = np.zeros((len(Q), 3, 6))
         self.jl = np.zeros((len(Q), 3, 6))
-        at = list(steps)
-        self.p[at], self.rot[at], self.ja[at], self.jl[at] = rob.frames(Q[at], am.arm)
+        for t in steps:
+            self.p[t], self.rot[t], self.ja[t], self.jl[t] = rob.kinematics(Q[t], am.arm)

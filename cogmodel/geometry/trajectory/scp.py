@@ -9,7 +9,7 @@ from functools import cache, lru_cache
 import numpy as np
 
 from cogmodel.geometry.effort import trajectory_effort
-from cogmodel.geometry.frames import compose, planar_hands
+from cogmodel.geometry.frames import compose, planar_hand
 from cogmodel.geometry.robot import ARMS, robot
 from cogmodel.geometry.trajectory.arm_path import EndPoses, Iterate, end_errors
 from cogmodel.geometry.trajectory.constraints import assemble, collision_rows, violations
@@ -275,8 +275,8 @@ def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
     rob = robot()
     hands = {}
     for arm in ARMS:
-        p, rot, _, _ = rob.frames(Q, arm)
-        hands[arm] = planar_hands(p, rot)
+        poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
+        hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
     blocks = {}
     for am in spec.arms:
         for block, rel in am.held:
