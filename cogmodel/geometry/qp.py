@@ -1,15 +1,18 @@
-"""Solving a parametrised cvxpy QP with Clarabel: cvxpy's canonical form, reduced, solved anew.
+"""Solving a QP's canonical data with Clarabel: cvxpy's conic form (:class:`Data`), reduced,
+solved anew.
 
-cvxpy applies the current Parameter values to the canonical form it built once
-(``Problem.get_problem_data``, DPP), and Clarabel solves that data directly. Two things are
-left out of the usual ``Problem.solve``:
+The data come either from cvxpy (:func:`problem_data`: ``Problem.get_problem_data`` applies the
+current Parameter values to the canonical form it built once, DPP) or, for the trajectory
+programs, straight from numpy into the same rows and columns
+(:meth:`~cogmodel.geometry.trajectory.program.Program.data`, checked against cvxpy's). Two
+things are left out of the usual ``Problem.solve``:
 
 * cvxpy's mapping of every primal and dual value back onto its expressions (2 ms of a 14 ms
   trajectory solve): the caller reads one variable's value;
 * the parts of the program that cannot matter (:func:`reduce`): explicit zeros (the dense
-  Parameters' Jacobian rows are half zeros), rows without coefficients, and variables that
-  only bound themselves (the elastic slack of a void collision row), which would otherwise
-  go through every interior-point iteration.
+  Jacobian rows are half zeros), rows without coefficients, and variables that only bound
+  themselves (the elastic slack of a void collision row), which would otherwise go through
+  every interior-point iteration.
 
 A new Clarabel solver each time: a reused one keeps the equilibration of its first data, which
 made results depend on the order plans were solved in (reports must not).
@@ -17,15 +20,15 @@ made results depend on the order plans were solved in (reports must not).
 
 from __future__ import annotations
 
-import copy
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import clarabel
-import cvxpy as cp
 import numpy as np
-from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL, dims_to_solver_cones
-from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
 from scipy import sparse
+
+if TYPE_CHECKING:
+    import cvxpy as cp
 
 #: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
 #: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
@@ -38,6 +41,24 @@ CLARABEL_SETTINGS = {
     "tol_feas": 1e-6,
     "iterative_refinement_enable": False,
 }
+
+
+#: Clarabel's statuses by cvxpy's names (its ``CLARABEL.STATUS_MAP``, which a test compares):
+#: written out so that the solving processes need not import cvxpy (2 s each).
+STATUS = {
+    "Solved": "optimal",
+    "PrimalInfeasible": "infeasible",
+    "DualInfeasible": "unbounded",
+    "AlmostSolved": "optimal_inaccurate",
+    "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "AlmostDualInfeasible": "unbounded_inaccurate",
+    "MaxIterations": "user_limit",
+    "MaxTime": "user_limit",
+    "NumericalError": "solver_error",
+    "InsufficientProgress": "solver_error",
+    "Unsolved": "solver_error",
+}
+_SOLVED = ("optimal", "optimal_inaccurate")
 
 
 @dataclass(frozen=True)
@@ -107,42 +128,72 @@ class Solution:
     objective: float = np.inf
 
 
-def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
-    """Solve ``problem`` at its current Parameter values with Clarabel; ``variable``'s value."""
+@dataclass(frozen=True)
+class Data:
+    """A conic program as cvxpy hands it to Clarabel: ``min 1/2 x'Px + c'x + offset  s.t.
+    Ax + s = b``, s in ``zero`` equalities then ``nonneg`` inequalities; ``read``: the columns
+    of the variable the caller wants back."""
+
+    P: sparse.spmatrix
+    c: np.ndarray
+    A: sparse.spmatrix
+    b: np.ndarray
+    zero: int
+    nonneg: int
+    read: slice
+    offset: float = 0.0
+
+
+def problem_data(problem: cp.Problem, variable: cp.Variable) -> Data:
+    """cvxpy's canonical data of ``problem`` at its current Parameter values."""
+    import cvxpy as cp
+    from cvxpy.reductions.solvers.conic_solvers.conic_solver import ConicSolver
+
     data, _, inverse = problem.get_problem_data(cp.CLARABEL)
     dims = data[ConicSolver.DIMS]
-    red = reduce(
+    if dims.soc or dims.psd or dims.exp or dims.p3d:
+        raise ValueError("only equality and inequality rows are supported")
+    start = data[cp.settings.PARAM_PROB].var_id_to_col[variable.id]
+    return Data(
         data[cp.settings.P],
         data[cp.settings.C],
         data[cp.settings.A],
         data[cp.settings.B],
         dims.zero,
         dims.nonneg,
+        slice(start, start + variable.size),
+        inverse[-1][cp.settings.OFFSET],
     )
-    reduced_dims = copy.copy(dims)
-    reduced_dims.nonneg = red.nonneg
+
+
+def solve(problem: cp.Problem, variable: cp.Variable) -> Solution:
+    """Solve ``problem`` at its current Parameter values with Clarabel; ``variable``'s value."""
+    out = solve_data(problem_data(problem, variable))
+    if out.value is None:
+        return out
+    return Solution(out.status, out.value.reshape(variable.shape, order="F"), out.objective)
+
+
+def solve_data(data: Data) -> Solution:
+    """Solve a program's canonical data with Clarabel, reduced first (:func:`reduce`)."""
+    red = reduce(data.P, data.c, data.A, data.b, data.zero, data.nonneg)
     settings = clarabel.DefaultSettings()
     settings.verbose = False
     for key, value in CLARABEL_SETTINGS.items():
         setattr(settings, key, value)
+    cones = [clarabel.ZeroConeT(red.zero)] if red.zero else []
+    cones += [clarabel.NonnegativeConeT(red.nonneg)] if red.nonneg else []
     try:
         result = clarabel.DefaultSolver(
-            sparse.triu(red.P).tocsc(),
-            red.c,
-            red.A,
-            red.b,
-            dims_to_solver_cones(reduced_dims),
-            settings,
+            sparse.triu(red.P).tocsc(), red.c, red.A, red.b, cones, settings
         ).solve()
     except Exception as exc:  # Clarabel rejects data it cannot use (NaN, say)
         return Solution(f"solver error: {exc}")
-    status = CLARABEL.STATUS_MAP.get(str(result.status), cp.settings.SOLVER_ERROR)
-    if status == cp.settings.SOLVER_ERROR:
+    status = STATUS.get(str(result.status), "solver_error")
+    if status == "solver_error":
         return Solution(f"solver error: Clarabel {result.status}")
-    if status not in (cp.OPTIMAL, cp.OPTIMAL_INACCURATE):
+    if status not in _SOLVED:
         return Solution(status)
-    x = np.zeros(len(data[cp.settings.C]))
+    x = np.zeros(len(data.c))
     x[red.columns] = result.x
-    start = data[cp.settings.PARAM_PROB].var_id_to_col[variable.id]
-    value = x[start : start + variable.size].reshape(variable.shape, order="F")
-    return Solution(status, value, result.obj_val + inverse[-1][cp.settings.OFFSET])
+    return Solution(status, x[data.read], result.obj_val + data.offset)

@@ -43,9 +43,10 @@ other, one above the other or side by side (see ``_passing_options``; an option 
 via points are out of reach goes without any, see ``_joint_path``); a guess whose via point
 may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
 guesses of a segment share twice one guess's iterations, and only when every guess tried fails
-is the segment infeasible, with the first guess's reason. Programs are built once per
-structure (moving arms, held blocks, obstacles, waypoints) with cvxpy Parameters and re-solved;
-whole segments are cached by their (hashable) inputs, with their effort and work.
+is the segment infeasible, with the first guess's reason. Programs are stated in cvxpy and
+built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity pattern
+that each iteration fills from numpy (the same data cvxpy would give Clarabel); whole segments
+are cached by their (hashable) inputs, with their effort and work.
 
 Modules: :mod:`.segment` (settings, inputs and result of a segment), :mod:`.program` (the QP
 template), :mod:`.arm_path` (kinematics of an iterate), :mod:`.contacts` (what touches what at
