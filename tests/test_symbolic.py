@@ -334,8 +334,7 @@ def test_an_eight_move_one_hand_plan_has_makespan_8() -> None:
     assert plan.makespan == 8 and plan.one_hand
 
 
-# Derandomized: the same 40 walks in every run, so CI does not fail at random on the known bug
-# below (a random run found it; it predates the split of symbolic/state.py, 712fed2 has it).
+# Derandomized: the same 40 walks in every run (a random run found the bug of the test below).
 @settings(max_examples=40, deadline=None, derandomize=True)
 @given(
     seed=st.integers(0, 10**6),
@@ -428,12 +427,9 @@ def test_extra_move_bound_keeps_each_class_near_its_shortest() -> None:
     assert len(bounded.plans) < len(unbounded.plans)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=PlanningError,
-    reason="known bug: under the relative Fix rule a random 4-block walk is scheduled into a "
-    "timestamp whose moves apply in no order (t=7, Grasp(b2, handR)); found by hypothesis",
-)
 def test_the_schedule_of_a_relative_fix_walk_replays() -> None:
+    """A walk a random run found (relative Fix rule): b0, fixed on b1, still carries b2 when b2
+    is grasped off it, so Grasp(b1) may not come before that grasp (it would carry b2 along);
+    it used to be scheduled two timestamps earlier, and the replay failed at t=7."""
     check = test_random_solutions_schedule_consistently.hypothesis.inner_test
     check(seed=5957, plan_set="all", fix_rule="relative")

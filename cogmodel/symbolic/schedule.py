@@ -194,14 +194,13 @@ def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
 
 
 def _below(w: World, state: State, i: int) -> frozenset[str]:
-    """The blocks block i rests on, transitively (a fixed block's target supports left out)."""
+    """The blocks block i rests on, transitively. A fixed block counts as resting on its target
+    supports: under the ``relative`` rule it rides along when they are grasped, so grasping one
+    of them while block i is still on the fixed block would carry block i too."""
     out: set[str] = set()
     todo = [i]
     while todo:
-        e = state[todo.pop()]
-        if not isinstance(e, Resting):
-            continue
-        for s in e.supports:
+        for s in rests_on(w, state, todo.pop()):
             if s != TABLE and s not in out:
                 out.add(s)
                 todo.append(w.index[s])
