@@ -37,6 +37,7 @@ from cogmodel.symbolic.examples import (
     tower_problem,
     towers_scene,
 )
+from cogmodel.symbolic.search import moves_left
 from cogmodel.symbolic.state import symmetric_key
 
 L, R = HANDS
@@ -433,3 +434,31 @@ def test_the_schedule_of_a_relative_fix_walk_replays() -> None:
     it used to be scheduled two timestamps earlier, and the replay failed at t=7."""
     check = test_random_solutions_schedule_consistently.hypothesis.inner_test
     check(seed=5957, plan_set="all", fix_rule="relative")
+
+
+@pytest.mark.parametrize("fix_rule", ["final", "relative"])
+def test_moves_left_never_exceeds_the_moves_a_walk_still_makes(fix_rule: str) -> None:
+    """The enumeration prunes with moves_left; an overestimate would drop solutions. Random walks
+    that reach the goal (towers: passengers that land fixed with their carrier) check it."""
+    w = world(tower_problem(4), fix_rule=fix_rule)  # type: ignore[arg-type]
+    reached = 0
+    for seed in range(60):
+        rng = random.Random(seed)
+        states, seen = [w.start], {symmetric_key(w.start)}
+        while not is_goal(states[-1]) and len(states) < 40:
+            options = [
+                (m, nxt)
+                for m in legal_moves(w, states[-1], "all")
+                if symmetric_key(nxt := apply(w, states[-1], m)[0]) not in seen
+            ]
+            if not options:
+                break
+            fixes = [o for o in options if o[0].kind == "fix"]
+            states.append(rng.choice(fixes if fixes and rng.random() < 0.7 else options)[1])
+            seen.add(symmetric_key(states[-1]))
+        if is_goal(states[-1]):
+            reached += 1
+            for k, state in enumerate(states):
+                assert moves_left(w, state) <= len(states) - 1 - k
+    assert reached >= 10
+    assert moves_left(w, w.start) == 4  # b0 and b2 on the table; b1, b3 could ride along

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 
 import pytest
 
 from cogmodel.cli import main
+from cogmodel.model.parts import PlanSet
 from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
 from cogmodel.symbolic import FIXED, Budget, shortest_length, solve, world
 
@@ -90,3 +92,28 @@ def test_mcts_finds_every_minimal_makespan_solution(problems, plan_set) -> None:
         optimal = {x.steps for x in exact.plans if x.makespan == s_min}
         found = solve(p, plan_set, method="mcts", seed=0)
         assert optimal <= {x.steps for x in found.plans}, p.id
+
+
+def plan_set_digest(problems, fix_rule: str) -> str:
+    """One hash of every paper problem's plan set under both plan sets (the model's PlanSet
+    defaults): a change to any plan of any set changes it."""
+    digest = hashlib.sha256()
+    for which in ("all", "efficient"):
+        for p in problems:
+            digest.update(f"{fix_rule}/{which}/{p.id}".encode())
+            for plan in PlanSet(which, fix_rule=fix_rule).solve(p).plans:  # type: ignore[arg-type]
+                digest.update(str(plan.skeleton()).encode())
+    return digest.hexdigest()
+
+
+#: The digests of the plan sets of main at 84e1505 (before the search's admissible bound on the
+#: moves left and the schedule fix of the relative rule), which must leave every set unchanged.
+PLAN_SET_DIGESTS = {
+    "final": "3afbfea7d8d6642ef508b5711c6e7820d4a728d17a2f4da45456793755ba69c8",
+    "relative": "3bb4eb81de114fedd75d8b61c497bb657f1f1d4cf93801dfeb28b2d029f940df",
+}
+
+
+@pytest.mark.parametrize("fix_rule", ["final", pytest.param("relative", marks=pytest.mark.slow)])
+def test_the_enumeration_gives_the_same_plan_sets(problems, fix_rule: str) -> None:
+    assert plan_set_digest(problems, fix_rule) == PLAN_SET_DIGESTS[fix_rule]

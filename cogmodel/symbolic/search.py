@@ -38,12 +38,12 @@ from dataclasses import dataclass, field
 from functools import lru_cache
 from typing import Literal
 
-from cogmodel.scene import Problem
+from cogmodel.scene import TABLE, Problem
 from cogmodel.symbolic.names import HANDS, PLAN_SETS, FixRule, PlanSet
 from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.rules import apply_unchecked, legal_moves
 from cogmodel.symbolic.schedule import Scheduler, canonical, schedule
-from cogmodel.symbolic.state import State, is_goal, symmetric_key
+from cogmodel.symbolic.state import Held, Resting, State, Status, is_goal, symmetric_key
 from cogmodel.symbolic.world import PlanningError, World, world
 
 Method = Literal["enumerate", "mcts"]
@@ -121,12 +121,39 @@ def _canonical_plan(w: World, moves: list[Move]) -> Plan:
     return canonical(schedule(w, moves), w.hands)
 
 
+def moves_left(w: World, state: State) -> int:
+    """A lower bound on the moves from ``state`` to the goal (admissible: never too high).
+
+    A held block needs at least its own Place/Fix (1). A resting block that can only become
+    fixed by its own Grasp and Fix needs 2: one on the table (never a passenger), or one put down
+    or disturbed since the start (only passengers that rode rigidly since the start land fixed
+    with their carrier, :mod:`cogmodel.symbolic.rules`). A fixed block, and a resting passenger
+    that may still land fixed with its carrier, count 0. One move changes one block's count by at
+    most one (a Grasp 2 -> 1, a Fix 1 -> 0; its passengers count 0 before and after), so the
+    bound stays below the true number of moves."""
+    n = 0
+    for e in state:
+        if isinstance(e, Held):
+            n += 1
+        elif isinstance(e, Resting) and (e.status >= Status.PLACED or TABLE in e.supports):
+            n += 2
+    return n
+
+
 class _Graph:
     """The successors of each state, computed once: the searches revisit states very often."""
 
     def __init__(self, w: World, plan_set: PlanSet) -> None:
         self.w, self.plan_set = w, plan_set
         self._succ: dict[State, list[tuple[Move, State, State, int]]] = {}
+        self._left: dict[State, int] = {}
+
+    def left(self, state: State) -> int:
+        """:func:`moves_left`, once per state."""
+        n = self._left.get(state)
+        if n is None:
+            n = self._left[state] = moves_left(self.w, state)
+        return n
 
     def successors(self, state: State, opened: int) -> list[tuple[Move, State, State, int]]:
         """(move, next state, its symmetric key, hands opened after it); grasps only by the first
@@ -184,7 +211,7 @@ def enumerate_solutions(
         if depth >= bound:
             return
         for move, nxt, key, opens in graph.successors(state, opened):
-            if key in path:
+            if key in path or depth + 1 + graph.left(nxt) > bound:
                 continue
             path.add(key)
             scheduler.push(state, move, nxt)
