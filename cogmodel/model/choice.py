@@ -42,6 +42,7 @@ from cogmodel.model.parameters import (
     set_values,
     values_of,
 )
+from cogmodel.symbolic.sampling import delta_se
 
 if TYPE_CHECKING:
     from cogmodel.model.variants import Variant
@@ -52,11 +53,20 @@ P_UNSOLVED = 0.5
 
 @dataclass(frozen=True)
 class SolutionCosts:
-    """The surviving solutions of one problem under one variant: hands used and cost of each."""
+    """The surviving solutions of one problem under one variant: hands used and cost of each.
+
+    A sampled plan set (:mod:`cogmodel.symbolic.sampling`) also gives each solution its
+    ``weight`` (what it stands for in the population: the mean over its class's walks of the
+    walk value v) and ``weight_sq`` (the mean of v squared), and ``walks`` per class (one-hand,
+    two-hand); the sums over a class then estimate the population's (:func:`sampled_se` gives
+    the standard error). Empty weights: every solution counts once (an enumerated set)."""
 
     problem: int
     one_hand: tuple[bool, ...]
     cost: tuple[float, ...]
+    weight: tuple[float, ...] = ()
+    weight_sq: tuple[float, ...] = ()
+    walks: tuple[int, int] = (0, 0)
 
     def __post_init__(self) -> None:
         if len(self.one_hand) != len(self.cost):
@@ -64,6 +74,18 @@ class SolutionCosts:
                 f"problem {self.problem}: {len(self.one_hand)} one_hand flags "
                 f"but {len(self.cost)} costs"
             )
+        if self.weight and not len(self.weight) == len(self.weight_sq) == len(self.cost):
+            raise ValueError(f"problem {self.problem}: weights do not match the solutions")
+
+    @property
+    def sampled(self) -> bool:
+        return bool(self.walks[0] or self.walks[1])
+
+    def split_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """Weights of the one-hand and of the two-hand solutions (all 1 without a sample)."""
+        w = np.asarray(self.weight if self.weight else [1.0] * len(self.cost), dtype=float)
+        mask = np.asarray(self.one_hand, dtype=bool)
+        return w[mask], w[~mask]
         if not all(np.isfinite(self.cost)):
             raise ValueError(f"problem {self.problem}: costs must be finite, got {self.cost}")
 
@@ -198,15 +220,21 @@ class ClassCosts:
     edge: np.ndarray
     whole: tuple[tuple[np.ndarray, PaddedClasses], ...]
     bands: tuple[tuple[np.ndarray, PaddedClasses], ...]
+    #: The problems of sampled plan sets (weighted solutions), scored one by one.
+    sampled: tuple[tuple[int, SolutionCosts], ...] = ()
 
     @classmethod
     def of(cls, solutions: Sequence[SolutionCosts]) -> ClassCosts:
         edge = np.full(len(solutions), np.nan)
         by_band: dict[int, list[int]] = {}
+        sampled = []
         for j, s in enumerate(solutions):
             p = degenerate(s, 1)
             if p is not None:
                 edge[j] = p[0]
+                continue
+            if s.sampled:
+                sampled.append((j, s))
                 continue
             width = max(len(s.cost), BAND_MIN_WIDTH)
             by_band.setdefault(int(np.ceil(np.log2(width))), []).append(j)
@@ -217,7 +245,7 @@ class ClassCosts:
         both = sorted(j for cols in by_band.values() for j in cols)
         whole = (padded(both),) if both else ()
         bands = tuple(padded(cols) for _, cols in sorted(by_band.items()))
-        return cls(len(solutions), edge, whole, bands)
+        return cls(len(solutions), edge, whole, bands, tuple(sampled))
 
     def layout(self, n_betas: int) -> tuple[tuple[np.ndarray, PaddedClasses], ...]:
         """The cheaper padding for ``n_betas``: ``whole`` for a single beta (the optimisers'
@@ -278,13 +306,21 @@ class ClassRule:
     ) -> np.ndarray:
         b = normalise_betas(self.beta if betas is None else betas)
         p = degenerate(solutions, b.size)
-        if p is None:
+        if p is None and solutions.sampled:
+            p = self.p_weighted(*solutions.split(), *solutions.split_weights(), b)
+        elif p is None:
             p = self.p_classes(*solutions.split(), b)
         return mix_lapse(p, self.lapse)
 
     def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
         """P(one hand) per beta from the one-hand and two-hand costs (both non-empty)."""
         raise NotImplementedError
+
+    def p_weighted(
+        self, one: np.ndarray, two: np.ndarray, w_one: np.ndarray, w_two: np.ndarray, betas
+    ) -> np.ndarray:
+        """:meth:`p_classes` of a sampled plan set: each solution counts ``w`` times."""
+        raise CogmodelError(f"{type(self).__name__} does not score sampled plan sets")
 
     def p_classes_padded(
         self,
@@ -304,10 +340,13 @@ class ClassRule:
 
     def p_problems(self, costs: ClassCosts, betas: np.ndarray) -> np.ndarray:
         """P(one hand), shape (n_betas, n_problems), of a whole problem set: the edge cases,
-        :meth:`p_classes_padded` per band of the others, then the lapse (as :meth:`p_one`)."""
+        :meth:`p_classes_padded` per band of the others, :meth:`p_weighted` per sampled
+        problem, then the lapse (as :meth:`p_one`)."""
         p = np.broadcast_to(costs.edge, (betas.size, costs.n_problems)).copy()
         for cols, c in costs.layout(betas.size):
             p[:, cols] = self.p_classes_padded(c.one, c.one_mask, c.two, c.two_mask, betas)
+        for j, s in costs.sampled:
+            p[:, j] = self.p_weighted(*s.split(), *s.split_weights(), betas)
         return mix_lapse(p, self.lapse)
 
 
@@ -322,6 +361,13 @@ class SumRule(ClassRule):
         log_one = logsumexp(-betas[:, None] * one[None, :], axis=1)
         log_two = logsumexp(-betas[:, None] * two[None, :], axis=1)
         # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
+        return expit(log_one - log_two)
+
+    def p_weighted(
+        self, one: np.ndarray, two: np.ndarray, w_one: np.ndarray, w_two: np.ndarray, betas
+    ) -> np.ndarray:
+        log_one = logsumexp(-betas[:, None] * one[None, :], axis=1, b=w_one[None, :])
+        log_two = logsumexp(-betas[:, None] * two[None, :], axis=1, b=w_two[None, :])
         return expit(log_one - log_two)
 
     def p_classes_padded(
@@ -348,6 +394,13 @@ class MeanRule(ClassRule):
 
     def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
         return expit(betas * (two.mean() - one.mean()))
+
+    def p_weighted(
+        self, one: np.ndarray, two: np.ndarray, w_one: np.ndarray, w_two: np.ndarray, betas
+    ) -> np.ndarray:
+        mean_one = (w_one * one).sum() / w_one.sum()
+        mean_two = (w_two * two).sum() / w_two.sum()
+        return expit(betas * (mean_two - mean_one))
 
     def p_classes_padded(
         self,
@@ -405,6 +458,16 @@ class VariantPredictions:
             out[:, j] = self.rule.p_one(sol, b)
         return out
 
+    def p_one_se(self, betas: np.ndarray | float | None = None) -> np.ndarray:
+        """The Monte-Carlo standard error of :meth:`p_one`, shape (n_betas, n_problems): NaN
+        for an enumerated plan set (no sampling error), see :func:`sampled_se` for a sampled one."""
+        b = normalise_betas(self.rule.beta if betas is None else betas)
+        out = np.full((b.size, len(self.problems)), np.nan)
+        for j, sol in enumerate(self.solutions):
+            if sol.sampled:
+                out[:, j] = sampled_se(sol, self.rule, b)
+        return out
+
     def _same_solutions(self, other: VariantPredictions) -> VariantPredictions:
         """``other`` (with these very solutions) sharing the padded costs instead of re-padding:
         the fitting re-creates predictions with another lapse in every likelihood call."""
@@ -458,7 +521,7 @@ class VariantPredictions:
                 )
             model = model.with_values(rest)
             solutions = tuple(
-                SolutionCosts(s.problem, s.one_hand, tuple(float(model.cost(o)) for o in alive))
+                replace(s, cost=tuple(float(model.cost(o)) for o in alive))
                 for s, alive in zip(self.solutions, self.alive, strict=True)
             )
         if model is not None:
@@ -475,3 +538,26 @@ class VariantPredictions:
 
     def n_two_hand(self) -> np.ndarray:
         return np.array([s.n_two_hand for s in self.solutions], dtype=int)
+
+
+def sampled_se(solutions: SolutionCosts, rule: ChoiceRule, betas: np.ndarray) -> np.ndarray:
+    """The Monte-Carlo standard error of a sampled plan set's P(one hand) under the sum rule,
+    one value per beta: per class, the walks' values v exp(-beta c) (0 for a walk that found no
+    surviving solution) have mean S and variance E[(v g)^2] - S^2; S_one / (S_one + S_two) gets
+    its standard error by the delta method (the classes' walks are independent), times
+    1 - lapse. A class without a surviving sampled solution gives 0: the sample cannot tell
+    how wrong it is there. Other rules: NaN (not derived)."""
+    if not isinstance(rule, SumRule):
+        return np.full(betas.size, np.nan)
+    cost = np.asarray(solutions.cost, dtype=float)
+    weight = np.asarray(solutions.weight, dtype=float)
+    square = np.asarray(solutions.weight_sq, dtype=float)
+    mask = np.asarray(solutions.one_hand, dtype=bool)
+    sums, variances = [], []
+    for cls, walks in ((mask, solutions.walks[0]), (~mask, solutions.walks[1])):
+        g = np.exp(-betas[:, None] * cost[None, cls])
+        mean = (weight[cls] * g).sum(axis=1)
+        second = (square[cls] * g**2).sum(axis=1)
+        sums.append(mean)
+        variances.append(np.maximum(second - mean**2, 0.0) / max(walks - 1, 1))
+    return (1.0 - rule.lapse) * delta_se(sums[0], sums[1], variances[0], variances[1])

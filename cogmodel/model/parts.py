@@ -35,6 +35,11 @@ class PlanSet:
 
     ``which``: ``efficient`` (Place only when no Fix is available) or ``all``; ``method``,
     ``seed``, ``fix_rule`` and ``max_extra_moves`` are passed to :func:`cogmodel.symbolic.solve`.
+    ``method="sampled"`` (with its ``seed``) draws the plans by random walks for problems too
+    large to enumerate (:mod:`cogmodel.symbolic.sampling`): P(one hand) is then an estimate
+    with a Monte-Carlo standard error (``predictions.csv``'s ``p_one_hand_se``), and at most
+    ``sampling.MAX_PLANS`` plans go through geometry and physics. The default stays the
+    paper's exact enumeration.
 
     ``max_extra_moves`` bounds every problem's one-hand and two-hand solutions at the same
     distance from the shortest solution of their class (default 2: one extra Grasp+Place
@@ -46,7 +51,7 @@ class PlanSet:
     """
 
     which: PlanSetName = "efficient"
-    method: Literal["enumerate", "mcts"] = "enumerate"
+    method: Literal["enumerate", "mcts", "sampled"] = "enumerate"
     seed: int = 0
     fix_rule: FixRule = "final"
     max_extra_moves: int | None = DEFAULT_MAX_EXTRA_MOVES

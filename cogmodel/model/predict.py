@@ -16,7 +16,7 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import joblib
@@ -31,6 +31,7 @@ from cogmodel.model.rollout import Rollouts, executed_motion, rollout_code
 from cogmodel.model.variants import Variant
 from cogmodel.scene import Problem
 from cogmodel.symbolic.plan import Move, Plan
+from cogmodel.symbolic.sampling import ClassSample
 from cogmodel.symbolic.search import SearchStats, SolutionSet
 
 #: Outcomes of one problem: keyed by (plan set, execution), in the planner's order of solutions.
@@ -55,6 +56,8 @@ class ProblemResult:
 
     searches: dict[PlanSet, SearchStats]
     outcomes: ProblemOutcomes
+    #: A sampled plan set's walks (:attr:`SolutionSet.sample`), by plan set; empty otherwise.
+    samples: dict[PlanSet, tuple[ClassSample, ...]] = field(default_factory=dict)
 
 
 # -- scheduling: tasks below the problem level, largest first ---------------------------------
@@ -203,7 +206,8 @@ def _compute(
             if cache.enabled:
                 cache.store(_outcomes_key(p, ps, ex), outcomes[ps, ex])
         searches = {ps: solutions[p.id, ps].stats for ps, _ in needs}
-        results.append(ProblemResult(searches, outcomes))
+        samples = {ps: solutions[p.id, ps].sample for ps, _ in needs}
+        results.append(ProblemResult(searches, outcomes, samples))
     return results
 
 
@@ -214,18 +218,19 @@ def cached_result(problem: Problem, needs: Needs, cache: Cache) -> ProblemResult
     """
     if not cache.enabled:
         return None
-    searches, outcomes = {}, {}
+    searches, outcomes, samples = {}, {}, {}
     for ps in dict.fromkeys(ps for ps, _ in needs):
         found, solutions = cache.load(_solutions_key(problem, ps))
         if not found:
             return None
         searches[ps] = solutions.stats
+        samples[ps] = solutions.sample
     for ps, ex in needs:
         found, value = cache.load(_outcomes_key(problem, ps, ex))
         if not found:
             return None
         outcomes[ps, ex] = value
-    return ProblemResult(searches, outcomes)
+    return ProblemResult(searches, outcomes, samples)
 
 
 @dataclass(frozen=True)
@@ -270,13 +275,32 @@ class ModelRun:
 
 
 def _solution_costs(
-    problem: int, variant: Variant, outcomes: Iterable[PlanOutcome]
+    problem: int,
+    variant: Variant,
+    outcomes: Sequence[PlanOutcome],
+    sample: tuple[ClassSample, ...] = (),
 ) -> SolutionCosts:
-    alive = [o for o in outcomes if o.survived]
-    return SolutionCosts(
+    """The surviving solutions' costs; with a sampled plan set's walks, their weights too."""
+    alive = [k for k, o in enumerate(outcomes) if o.survived]
+    costs = SolutionCosts(
         problem,
-        tuple(o.plan.one_hand for o in alive),
-        tuple(float(variant.cost(o)) for o in alive),
+        tuple(outcomes[k].plan.one_hand for k in alive),
+        tuple(float(variant.cost(outcomes[k])) for k in alive),
+    )
+    if not sample:
+        return costs
+    weight, square = [0.0] * len(outcomes), [0.0] * len(outcomes)
+    walks = {True: 0, False: 0}
+    for c in sample:
+        walks[c.one_hand] = c.walks
+        for k, v, v2 in c.hits:
+            weight[k] += v
+            square[k] += v2
+    return replace(
+        costs,
+        weight=tuple(weight[k] for k in alive),
+        weight_sq=tuple(square[k] for k in alive),
+        walks=(walks[True], walks[False]),
     )
 
 
@@ -310,6 +334,7 @@ def run_model(
         done = iter(_compute(todo, needs, cache, n_jobs, scheduler, progress))
         results = [r if r is not None else next(done) for r in results]
     outcomes = {p.id: r.outcomes for p, r in zip(problems, results, strict=True)}
+    samples = {p.id: r.samples for p, r in zip(problems, results, strict=True)}
     searches = {
         (p.id, w): stats
         for p, r in zip(problems, results, strict=True)
@@ -320,7 +345,12 @@ def run_model(
         v.name: VariantPredictions(
             v.name,
             ids,
-            tuple(_solution_costs(i, v, outcomes[i][v.plan_set, v.execution]) for i in ids),
+            tuple(
+                _solution_costs(
+                    i, v, outcomes[i][v.plan_set, v.execution], samples[i].get(v.plan_set, ())
+                )
+                for i in ids
+            ),
             v.choice,
             model=v,
             alive=tuple(

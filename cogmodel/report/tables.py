@@ -37,7 +37,17 @@ SOLUTION_COLUMNS = (
     "mirrored",
     "plan",
 )
-PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
+#: ``p_one_hand_se``: the Monte-Carlo standard error of ``p_one_hand`` for a sampled plan set
+#: (``PlanSet(method="sampled")``, sum rule), empty for an enumerated one.
+PREDICTION_COLUMNS = (
+    "problem",
+    "variant",
+    "beta",
+    "p_one_hand",
+    "p_one_hand_se",
+    "n_one_hand",
+    "n_two_hand",
+)
 
 
 def solution_rows(run: ModelRun) -> list[dict[str, object]]:
@@ -84,7 +94,7 @@ def prediction_rows(
     rows: list[dict[str, object]] = []
     b = np.asarray(betas, dtype=float)
     for vp in predictions.values():
-        p = vp.p_one(b)
+        p, se = vp.p_one(b), vp.p_one_se(b)
         n_one, n_two = vp.n_one_hand(), vp.n_two_hand()
         for j, problem in enumerate(vp.problems):
             for k, beta in enumerate(b):
@@ -94,6 +104,7 @@ def prediction_rows(
                         "variant": vp.variant,
                         "beta": f"{beta:g}",
                         "p_one_hand": f"{p[k, j]:.6f}",
+                        "p_one_hand_se": "" if np.isnan(se[k, j]) else f"{se[k, j]:.6f}",
                         "n_one_hand": int(n_one[j]),
                         "n_two_hand": int(n_two[j]),
                     }

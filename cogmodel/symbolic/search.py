@@ -34,7 +34,7 @@ import math
 import random
 import time
 from collections import deque
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import lru_cache
 from typing import Literal
 
@@ -42,11 +42,12 @@ from cogmodel.scene import TABLE, Problem
 from cogmodel.symbolic.names import HANDS, PLAN_SETS, FixRule, PlanSet
 from cogmodel.symbolic.plan import Move, Plan
 from cogmodel.symbolic.rules import apply_unchecked, legal_moves
+from cogmodel.symbolic.sampling import ClassSample, Walker, sample_solutions
 from cogmodel.symbolic.schedule import Scheduler, canonical, schedule
 from cogmodel.symbolic.state import Held, Resting, State, Status, is_goal, symmetric_key
 from cogmodel.symbolic.world import PlanningError, World, world
 
-Method = Literal["enumerate", "mcts"]
+Method = Literal["enumerate", "mcts", "sampled"]
 
 #: The model's bound on solution length: one Grasp+Place detour past the shortest solution
 #: (see :class:`cogmodel.model.variants.PlanSet` for why a bound is needed).
@@ -90,6 +91,9 @@ class SolutionSet:
     hands: tuple[str, ...]
     plans: tuple[Plan, ...]
     stats: SearchStats = field(compare=False)
+    #: A sampled plan set's walks per class (see :mod:`cogmodel.symbolic.sampling`); empty for
+    #: an enumerated or MCTS set.
+    sample: tuple[ClassSample, ...] = ()
 
     @property
     def one_hand(self) -> tuple[Plan, ...]:
@@ -461,6 +465,54 @@ def solve(
             plans, stats = enumerate_solutions(w, plan_set, budget, patience, max_extra_moves)
     elif method == "mcts":
         plans, stats = mcts_solutions(w, plan_set, budget, seed)
+    elif method == "sampled":
+        return _sampled(problem, w, plan_set, budget, seed, fix_rule, max_extra_moves)
     else:
-        raise PlanningError(f"unknown search method {method!r} (choose enumerate or mcts)")
+        raise PlanningError(f"unknown search method {method!r} (choose enumerate, mcts or sampled)")
     return SolutionSet(problem.id, plan_set, w.hands, _sorted(plans), stats)
+
+
+def _sampled(
+    problem: Problem,
+    w: World,
+    plan_set: PlanSet,
+    budget: Budget,
+    seed: int,
+    fix_rule: FixRule,
+    max_extra_moves: int | None,
+) -> SolutionSet:
+    """A sampled plan set (:mod:`cogmodel.symbolic.sampling`): per class, the shortest length
+    by iterative deepening, then random walks within it plus ``max_extra_moves``."""
+    if max_extra_moves is None:
+        raise PlanningError("the sampled plan set needs max_extra_moves (its length bound)")
+    t0 = time.perf_counter()
+    deadline = t0 + budget.seconds
+    walkers, shortest = [], []
+    classes = [(world(problem, w.hands[:1], fix_rule), False)]
+    if len(w.hands) > 1:
+        classes.append((w, True))
+    for cw, two_hand in classes:
+        walker = Walker(cw, _Graph(cw, plan_set), budget.max_length, two_hand)
+        try:
+            n = walker.shortest(deadline)
+        except TimeoutError:
+            n = None
+        if n is not None:
+            walker.bound = n + max_extra_moves
+            walkers.append(walker)
+            shortest.append(f"{'two' if two_hand else 'one'}-hand: {n} moves")
+    if walkers:
+        found, samples, why, met = sample_solutions(
+            walkers, seed, budget.iterations, max(0.0, deadline - time.perf_counter())
+        )
+    else:
+        found, samples, why, met = [], [], "no solution within the length bound", False
+    plans = _sorted(found)
+    index = {p: k for k, p in enumerate(plans)}
+    samples = [
+        replace(c, hits=tuple((index[found[i]], v, v2) for i, v, v2 in c.hits)) for c in samples
+    ]
+    walks = sum(c.walks for c in samples)
+    message = f"{walks} walks ({', '.join(shortest)}, +{max_extra_moves}); {why}"
+    stats = SearchStats("sampled", walks, 0, met, time.perf_counter() - t0, message)
+    return SolutionSet(problem.id, plan_set, w.hands, plans, stats, tuple(samples))
