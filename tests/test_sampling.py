@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+import csv
 import math
 
 import numpy as np
 import pytest
 
 from cogmodel.model.choice import MeanRule, SolutionCosts, SumRule, sampled_se
+from cogmodel.model.parts import PlanSet
+from cogmodel.model.predict import run_model
+from cogmodel.model.variants import SYMBOLIC_EFFICIENT
+from cogmodel.report.tables import write_run_tables
 from cogmodel.scene import load_problems
 from cogmodel.symbolic import solve, world
 from cogmodel.symbolic.examples import swap_problem
@@ -114,3 +119,20 @@ def test_the_scale_problem_file_holds_the_row_reversals() -> None:
         assert sorted(target, key=target.get) == names[::-1]
         assert np.allclose(np.diff(sorted(xs.values())), 0.08)
     assert 0 < SE_BOUND <= 0.02
+
+
+def test_a_sampled_variant_predicts_with_its_standard_error(tmp_path) -> None:
+    """run_model weights a sampled set's surviving solutions; predictions.csv gives the SE for it
+    and leaves it empty for the enumerated set."""
+    exact = SYMBOLIC_EFFICIENT
+    sampled = exact.swap("sampled", plan_set=PlanSet("efficient", method="sampled", seed=2))
+    run = run_model([swap_problem()], [exact, sampled], cache_dir=tmp_path / "c")
+    p_exact = run.predictions["symbolic-efficient"].p_one(1.0)[0, 0]
+    p, se = run.predictions["sampled"].p_one(1.0)[0, 0], run.predictions["sampled"].p_one_se(1.0)
+    assert 0 < se[0, 0] < SE_BOUND and abs(p - p_exact) < 4 * se[0, 0]
+    assert np.isnan(run.predictions["symbolic-efficient"].p_one_se(1.0)).all()
+    pred, _ = write_run_tables(run, tmp_path, {"symbolic-efficient": [1], "sampled": [1]})
+    with pred.open() as f:
+        rows = {r["variant"]: r for r in csv.DictReader(f)}
+    assert rows["symbolic-efficient"]["p_one_hand_se"] == ""
+    assert float(rows["sampled"]["p_one_hand_se"]) == pytest.approx(se[0, 0], abs=1e-6)

@@ -76,6 +76,8 @@ class SolutionCosts:
             )
         if self.weight and not len(self.weight) == len(self.weight_sq) == len(self.cost):
             raise ValueError(f"problem {self.problem}: weights do not match the solutions")
+        if not all(np.isfinite(self.cost)):
+            raise ValueError(f"problem {self.problem}: costs must be finite, got {self.cost}")
 
     @property
     def sampled(self) -> bool:
@@ -86,8 +88,6 @@ class SolutionCosts:
         w = np.asarray(self.weight if self.weight else [1.0] * len(self.cost), dtype=float)
         mask = np.asarray(self.one_hand, dtype=bool)
         return w[mask], w[~mask]
-        if not all(np.isfinite(self.cost)):
-            raise ValueError(f"problem {self.problem}: costs must be finite, got {self.cost}")
 
     @property
     def n_one_hand(self) -> int:
