@@ -18,10 +18,11 @@ population) and of v squared, which give the estimate and its Monte-Carlo standa
 (:func:`cogmodel.model.choice.sampled_se`).
 
 Sampling stops when the standard error of P(one hand) at the symbolic proxy cost (the full cost
-at its defaults without falls, every plan surviving, beta 1) is below :data:`SE_BOUND`, or when
-:data:`MAX_PLANS` distinct solutions (the ones geometry and physics will execute) or the walk
-budget (``Budget.iterations`` walks per class) or the time budget is reached; the statistics say
-which. The standard error of the final prediction is computed again from the real outcomes.
+at its defaults without falls, every plan surviving, beta 1) is below :data:`SE_BOUND`, or before
+the walk that would bring a solution past :data:`MAX_PLANS` distinct ones (the ones geometry and
+physics will execute), or at the walk budget (``Budget.iterations`` walks per class) or the
+time budget; the statistics say which (``SearchStats.complete``: the bound was met). The
+standard error of the final prediction is computed again from the real outcomes.
 """
 
 from __future__ import annotations
@@ -210,25 +211,29 @@ def sample_solutions(
     t0 = time.perf_counter()
     found: dict[Plan, int] = {}
     tallies: list[tuple[list[int], dict[Plan, list[float]]]] = [([0], {}) for _ in walkers]
-    while True:
+    capped = False
+    while not capped:
         for walker, (walks, hits) in zip(walkers, tallies, strict=True):
             for _ in range(BATCH):
                 plan, log_inv_q = walker.walk(rng)
+                if plan is not None and plan not in found and len(found) >= MAX_PLANS:
+                    capped = True  # this walk's solution could not be executed: stop before it
+                    break
                 walks[0] += 1
                 if plan is None:
                     continue
-                if plan not in found and len(found) >= MAX_PLANS:
-                    continue  # cannot be executed: counts as a walk that found nothing
                 found.setdefault(plan, len(found))
                 v = math.exp(log_inv_q) / walker.multiplicity(plan)
                 tally = hits.setdefault(plan, [0.0, 0.0])
                 tally[0] += v
                 tally[1] += v * v
+            if capped:
+                break
         se = proxy_se([(walks[0], hits) for walks, hits in tallies]) if len(walkers) == 2 else 0.0
         walked = max(walks[0] for walks, _ in tallies)
         if se < SE_BOUND:
             why, met = f"proxy standard error {se:.4f} below {SE_BOUND}", True
-        elif len(found) >= MAX_PLANS:
+        elif capped:
             why, met = f"{MAX_PLANS} distinct solutions reached (proxy SE {se:.4f})", False
         elif walked >= walk_budget:
             why, met = f"walk budget of {walk_budget} per class reached (proxy SE {se:.4f})", False
