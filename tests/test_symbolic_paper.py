@@ -57,9 +57,9 @@ def test_plans_command_json(capsys) -> None:
 
 
 def test_plans_command_reports_an_exhausted_budget(capsys) -> None:
-    assert main(["plans", "15", "--nodes", "1000"]) == 0
+    assert main(["plans", "15", "--nodes", "100"]) == 0
     err = capsys.readouterr().err
-    assert "search stopped early" in err and "node budget of 1000" in err
+    assert "search stopped early" in err and "node budget of 100 " in err
 
 
 def test_plans_command_unknown_problem(capsys) -> None:
