@@ -1,7 +1,7 @@
 """Stage 3: the geometric solver -- a DART two-arm robot, keyframes by IK, trajectories by SCP.
 
 Entry points: :func:`execute` (a whole plan), and for the model layer's interleaved physics
-:func:`initial_state`, :func:`advance` (one timestamp) and :func:`with_scene`.
+:func:`initial_state`, :func:`advance` (one timestamp), :func:`with_scene` and :func:`lifted`.
 """
 
 from cogmodel.geometry.motion import (
@@ -12,6 +12,7 @@ from cogmodel.geometry.motion import (
     advance,
     execute,
     initial_state,
+    lifted,
     with_scene,
 )
 from cogmodel.geometry.robot import ARMS, Robot, RobotSpec, robot
@@ -29,6 +30,7 @@ __all__ = [
     "advance",
     "execute",
     "initial_state",
+    "lifted",
     "robot",
     "with_scene",
 ]

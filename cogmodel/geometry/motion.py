@@ -114,6 +114,29 @@ def with_scene(state: MotionState, scene: Scene) -> MotionState:
     return replace(state, scene=state.scene.with_poses(poses))
 
 
+def lifted(
+    state: MotionState, moves: tuple[Move, ...], settings: GeometrySettings | None = None
+) -> MotionState | None:
+    """The state a moment into the timestamp's ``moves``: the loads that a Place or Fix carries
+    raised straight up by ``settings.lift`` (the depart waypoint of :func:`_arm_motions`, where
+    a load has just left its support), every other block where it is, the hands' joints as at
+    the start (the physics check reads only the scene and the held blocks). None if no move
+    carries a load off (loads an idle hand lifts out of the way are not included: whether it
+    gives way is only decided with the segment)."""
+    settings = settings or GeometrySettings()
+    load = [
+        n
+        for m in moves
+        if m.kind in ("place", "fix") and (g := state.grasp(m.hand))
+        for n in g.names
+    ]
+    if not load:
+        return None
+    scene = state.scene
+    up = {n: shifted(scene.block(n).pose, 0.0, settings.lift) for n in load}
+    return replace(state, scene=scene.with_poses(up))
+
+
 def _check(state: MotionState, moves: tuple[Move, ...]) -> str | None:
     hands = [m.hand for m in moves]
     if len(set(hands)) != len(hands):

@@ -18,7 +18,8 @@ class PlanOutcome:
 
     ``survived`` is False when the plan was discarded, with ``reason`` saying why (geometry
     infeasible, or a fall the rest of the plan cannot recover from). ``falls`` lists the
-    timestamps after which the configuration fell and the plan recovered from the settled state.
+    timestamps after which the configuration fell and the plan recovered from the settled state
+    (``lift_falls`` those that fell as a load was lifted).
     ``effort`` is the motion's effort (kinetic energy integrated over time, J s) or None when
     no geometry was computed.
     """
@@ -37,10 +38,13 @@ class PlanOutcome:
     #: With a perception: P(stable) of every configuration checked, in order (up to the one
     #: that discarded the plan); None under deterministic physics.
     perceived: tuple[PerceivedStability, ...] | None = None
+    #: With ``Physics.check_lifts``: the timestamps whose lifted-load configuration (a moment
+    #: in, the load just raised off its support) fell and the plan recovered.
+    lift_falls: tuple[int, ...] = ()
 
     @property
     def recoverable_falls(self) -> int:
-        return len(self.falls)
+        return len(self.falls) + len(self.lift_falls)
 
     @property
     def expected_falls(self) -> float:

@@ -88,11 +88,22 @@ class Physics:
     stability statistic's settings (threshold, duration, burn-in: the paper's by default), and
     the observer's perception: None (the paper's) judges the configuration as encoded; a
     :class:`Perception` judges it by P(stable) under perceptual noise (the noisy variants; how
-    P(stable) enters a plan is described in :mod:`cogmodel.model.rollout`)."""
+    P(stable) enters a plan is described in :mod:`cogmodel.model.rollout`).
+
+    ``check_lifts`` (beyond the paper; off in the paper's variants) also checks each *lifted-load
+    configuration*: the scene a moment into a Place or Fix, its load raised off its support by
+    the geometry's lift height (3 cm, :func:`cogmodel.geometry.lifted`), the loads and any
+    steadied block held. The paper checks only the end of each timestamp, when a grasped
+    block still sits where it was, so the moment its support is left alone is never seen
+    (problem 14: Y, 1.6 mm inside R's edge, once B is lifted off it). A lifted configuration
+    counts like any other: its P(stable) enters the expected falls and ``p_stable``, and its
+    unperturbed verdict a fall (see :mod:`cogmodel.model.rollout`). Listed in a description
+    only when on (:data:`DESCRIBED_IF_SET`)."""
 
     engine: Engine | None = DART
     stability: StabilitySettings = field(default_factory=StabilitySettings)
     perception: Perception | None = None
+    check_lifts: bool = field(default=False, metadata=DESCRIBED_IF_SET)
 
     def __post_init__(self) -> None:
         if self.engine is not None and not callable(getattr(self.engine, "simulation", None)):

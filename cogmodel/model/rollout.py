@@ -21,6 +21,18 @@ configuration). (Dropping plans whose configurations are judged unlikely to stan
 configurations that do stand, among them the targets of problems 7, 14 and 17 that the
 participants built.)
 
+Lifted loads (``Physics.check_lifts``, beyond the paper): before a timestamp whose Place or Fix
+carries a load off, the configuration a moment in is checked too, its load raised by the lift
+height off its support (:func:`cogmodel.geometry.lifted`; the loads and any steadied block
+held): the moment a support is left alone, which the end of a Grasp, the load still in place,
+does not show. It is judged exactly as an end-of-timestamp configuration: its P(stable) joins
+the plan's (so its risk is paid in ``FullCost``'s expected falls and lowers ``p_stable``), and
+its unperturbed check decides what happens: if it fell, the free blocks settle and the rest of
+the plan, from the hands and fixed blocks before the timestamp, must still work, as for any
+fall; the plan then goes on from the start of the timestamp with the free blocks where they
+came to rest (:attr:`PlanOutcome.lift_falls`). Its verdict is memoised and cached like the
+others, keyed by the timestamp's node.
+
 Plans of one problem share prefixes, so one :class:`Rollouts` per problem memoises geometric
 steps and physics checks per node of the plans' prefix tree, in memory and in the disk cache:
 each distinct segment and configuration is computed once for all plans, plan sets and variants.
@@ -39,6 +51,7 @@ from cogmodel.geometry.motion import (
     advance,
     execute,
     initial_state,
+    lifted,
     with_scene,
 )
 from cogmodel.model.outcome import PlanOutcome
@@ -149,6 +162,7 @@ class Rollouts:
         self._base = content_key("rollout", problem, rollout_code())
         self._steps: dict[tuple[Body, Node], StepOutcome] = {}
         self._checks: dict[tuple[Body, Physics, Node], Check] = {}
+        self._lifts: dict[tuple[Body, Physics, Node], Check] = {}
         self._outcomes: dict[tuple[Plan, PlanSet, Execution], PlanOutcome] = {}
 
     def outcome(self, plan: Plan, plan_set: PlanSet, execution: Execution) -> PlanOutcome:
@@ -180,6 +194,7 @@ class Rollouts:
             return PlanOutcome(plan, label, survived=True)
         state = initial_state(self.problem)
         falls: list[int] = []
+        lift_falls: list[int] = []
         perceived: list[PerceivedStability] = []
         effort = 0.0
         lineage: Physics | None = None
@@ -195,11 +210,25 @@ class Rollouts:
                 reason,
                 failure,
                 perceived=tuple(perceived) if physics.perception is not None else None,
+                lift_falls=tuple(lift_falls),
             )
 
         for t in range(1, plan.makespan + 1):
             prefix += (plan.at(t),)
             node = (lineage, prefix)
+            lift = self._check_lift(body, physics, node, state) if physics.check_lifts else None
+            if lift is not None:
+                if lift.perceived is not None:
+                    perceived.append(lift.perceived)
+                if lift.fell:
+                    failure = rest_of_plan_fails(self.problem, lift.state.scene, plan, t - 1, w)
+                    if failure is not None:
+                        return outcome(
+                            False, f"t={t}: fell as the load was lifted, {failure}", "fall"
+                        )
+                    lift_falls.append(t)
+                    state, lineage = lift.state, physics
+                    node = (lineage, prefix)
             step = self._advance(body, node, state)
             if not step.feasible:
                 return outcome(False, f"t={t}: {step.reason}", "geometry")
@@ -234,38 +263,66 @@ class Rollouts:
         return self._steps[body, node]
 
     def _check(self, body: Body, physics: Physics, node: Node, state: MotionState) -> Check:
-        """The physics check of the node's configuration (memoised and cached)."""
+        """The physics check of the node's configuration (memoised and cached). Its verdict
+        does not depend on ``check_lifts`` (the node's lineage records what fell before), so
+        physics with and without lift checks share it."""
+        physics = replace(physics, check_lifts=False)
         if (body, physics, node) not in self._checks:
-
-            def run() -> Check:
-                perceived = None
-                if physics.perception is not None:
-                    perceived = physics.perceive(state.scene, state.held)
-                verdict = physics.check(state.scene, state.held)
-                settled = verdict.final_scene(state.scene)
-                moved = displaced(state.scene, settled, state.held)
-                if verdict.stable and not moved:
-                    return Check(False, state, verdict, moved, perceived)
-                return Check(True, with_scene(state, settled), verdict, moved, perceived)
-
             self._checks[body, physics, node] = self.cache.get_or_compute_key(
-                self._key("stability", body.robot, body.geometry, node, physics), run
+                self._key("stability", body.robot, body.geometry, node, physics),
+                lambda: _judge(physics, state, state),
             )
         return self._checks[body, physics, node]
+
+    def _check_lift(
+        self, body: Body, physics: Physics, node: Node, state: MotionState
+    ) -> Check | None:
+        """The check of the lifted-load configuration a moment into the node's timestamp, from
+        ``state``, the state of the node's parent (None if no load is lifted); if it fell,
+        its ``state`` is ``state`` with the free blocks settled (memoised and cached)."""
+        up = lifted(state, node[1][-1], body.geometry)
+        if up is None:
+            return None
+        if (body, physics, node) not in self._lifts:
+            self._lifts[body, physics, node] = self.cache.get_or_compute_key(
+                self._key("lift-stability", body.robot, body.geometry, node, physics),
+                lambda: _judge(physics, up, state),
+            )
+        return self._lifts[body, physics, node]
+
+
+def _judge(physics: Physics, state: MotionState, resume: MotionState) -> Check:
+    """The check of ``state``'s configuration; if it fell, the plan resumes from ``resume``
+    with the free blocks where they settled."""
+    perceived = None
+    if physics.perception is not None:
+        perceived = physics.perceive(state.scene, state.held)
+    verdict = physics.check(state.scene, state.held)
+    settled = verdict.final_scene(state.scene)
+    moved = displaced(state.scene, settled, state.held)
+    if verdict.stable and not moved:
+        return Check(False, resume, verdict, moved, perceived)
+    return Check(True, with_scene(resume, settled), verdict, moved, perceived)
 
 
 def executed_motion(problem: Problem, outcome: PlanOutcome, execution: Execution) -> Motion:
     """The motion behind ``outcome``, as the rollout executed it: the hand assignment it used
     (the mirror image if ``outcome.mirrored``), its body's settings, and the configurations
-    that fell settled by its physics before the plan went on. A plan executed without geometry
+    that fell settled by its physics before the plan went on (a lifted-load configuration
+    that fell at timestamp t: settled at the end of t - 1). A plan executed without geometry
     (the symbolic variants) is drawn on the default :class:`Body`."""
     plan = mirrored(outcome.plan) if outcome.mirrored else outcome.plan
     body = execution.body or Body()
     physics = execution.physics
 
     def settle(t: int, state: MotionState) -> MotionState:
-        if t not in outcome.falls:
-            return state
-        return with_scene(state, physics.check(state.scene, state.held).final_scene(state.scene))
+        if t in outcome.falls:
+            verdict = physics.check(state.scene, state.held)
+            state = with_scene(state, verdict.final_scene(state.scene))
+        if t + 1 in outcome.lift_falls:
+            up = lifted(state, plan.at(t + 1), body.geometry)
+            assert up is not None
+            state = with_scene(state, physics.check(up.scene, up.held).final_scene(up.scene))
+        return state
 
     return execute(plan, problem, body.geometry, settle)

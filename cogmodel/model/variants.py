@@ -104,10 +104,21 @@ FULL_EFFICIENT_NOISY = FULL_EFFICIENT.swap(
     "full-efficient-noisy", physics=Physics(DART, perception=Perception())
 )
 #: Beyond the paper: a free hand may steady a block while the other hand works (the plan set's
-#: ``steady`` option); deterministic physics (the steady can only save a plan from a fall) and
-#: probabilistic physics (it also buys P(stable), priced as expected falls).
-FULL_STEADY = FULL.swap("full-steady", plan_set=PlanSet("all", steady=True))
-FULL_EFFICIENT_NOISY_STEADY = FULL_EFFICIENT_NOISY.swap(
+#: ``steady`` option), and the moment a load is lifted off its support is checked too (the
+#: physics' ``check_lifts``: that moment is the risk a steadying hand removes); deterministic
+#: physics (the steady can only save a plan from a fall) and probabilistic physics (it also buys
+#: P(stable), priced as expected falls). ``full-efficient-noisy-lifts`` is the lift check without
+#: steadying: the lesion that separates the effect of the check from that of the steadying hand.
+FULL_STEADY = FULL.swap(
+    "full-steady",
+    plan_set=PlanSet("all", steady=True),
+    physics=Physics(DART, check_lifts=True),
+)
+FULL_EFFICIENT_NOISY_LIFTS = FULL_EFFICIENT_NOISY.swap(
+    "full-efficient-noisy-lifts",
+    physics=Physics(DART, perception=Perception(), check_lifts=True),
+)
+FULL_EFFICIENT_NOISY_STEADY = FULL_EFFICIENT_NOISY_LIFTS.swap(
     "full-efficient-noisy-steady", plan_set=PlanSet("efficient", steady=True)
 )
 
@@ -127,6 +138,7 @@ PRESETS: dict[str, Variant] = {
         FULL_NOISY,
         FULL_EFFICIENT_NOISY,
         FULL_STEADY,
+        FULL_EFFICIENT_NOISY_LIFTS,
         FULL_EFFICIENT_NOISY_STEADY,
     )
 }

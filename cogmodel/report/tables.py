@@ -14,6 +14,7 @@ import numpy as np
 from cogmodel.fileio import write_rows
 from cogmodel.model.choice import VariantPredictions
 from cogmodel.model.costs import FullCost
+from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.predict import ModelRun
 
 SOLUTIONS_CSV = "solutions.csv"
@@ -38,6 +39,13 @@ SOLUTION_COLUMNS = (
     "plan",
 )
 PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
+
+
+def fall_times(o: PlanOutcome) -> str:
+    """The timestamps of the recovered falls in order, one that fell as its load was lifted
+    (a moment into the timestamp) as ``lift:t``."""
+    times = [(t, 1, str(t)) for t in o.falls] + [(t, 0, f"lift:{t}") for t in o.lift_falls]
+    return " ".join(text for *_, text in sorted(times))
 
 
 def solution_rows(run: ModelRun) -> list[dict[str, object]]:
@@ -67,7 +75,7 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
                         "survived": o.survived,
                         "stable": "" if v.physics.engine is None else o.survived,
                         "recoverable_falls": o.recoverable_falls,
-                        "fall_times": " ".join(map(str, o.falls)),
+                        "fall_times": fall_times(o),
                         "p_stable": "" if o.p_stable is None else f"{o.p_stable:.4g}",
                         "p_stable_se": "" if o.p_stable_se is None else f"{o.p_stable_se:.3g}",
                         "reason": o.reason or "",
