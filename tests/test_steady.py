@@ -4,17 +4,24 @@ physics check, and the plan-set part that is off in the paper's variants."""
 
 from __future__ import annotations
 
+import csv
 import hashlib
+from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from cogmodel.cache import Cache
 from cogmodel.cli import main
 from cogmodel.geometry.keyframes import probes
 from cogmodel.geometry.motion import execute
 from cogmodel.geometry.trajectory import TrajectorySettings
+from cogmodel.model.parts import Body, Execution, Physics
+from cogmodel.model.rollout import Rollouts
 from cogmodel.model.variants import PAPER_VARIANTS, PRESETS
 from cogmodel.physics import DART, Perception, perceived_stability
+from cogmodel.report.tables import solution_rows
 from cogmodel.scene import DEFAULT_PROBLEMS, Pose, load_problems
 from cogmodel.symbolic import HANDS, Move, apply, is_goal, legal_moves, solve, why_not, world
 from cogmodel.variants import PlanSet, run_model
@@ -31,8 +38,19 @@ STEADY_14 = (
 )
 
 
+#: The noisy variants with and without the lift check and the steadying hand.
+NOISY = ("full-efficient-noisy", "full-efficient-noisy-lifts", "full-efficient-noisy-steady")
+REPORTED = Path(__file__).parent.parent / "reports" / "solutions.csv"
+
+
 def problem(i: int):
     return load_problems().problem(i)
+
+
+def plans_14() -> tuple:
+    """Problem 14's one-hand solution and its steadying one."""
+    on = PlanSet("efficient", steady=True).solve(problem(14))
+    return on.one_hand[0], on.two_hand[0]
 
 
 def steps(plan) -> tuple:
@@ -151,7 +169,103 @@ def test_steadying_is_off_in_the_paper_variants_and_on_in_its_own() -> None:
         v = PRESETS[name]
         assert v.plan_set.steady and "steady=True" in v.describe()
         plain = PlanSet(v.plan_set.which)
-        assert v.swap(base, plan_set=plain) == PRESETS[base]
+        unlifted = replace(v.physics, check_lifts=False)
+        assert v.swap(base, plan_set=plain, physics=unlifted) == PRESETS[base]
+    lifts = PRESETS["full-efficient-noisy-lifts"]
+    assert not lifts.plan_set.steady and "check_lifts=True" in lifts.describe()
+    assert (
+        lifts.swap("x", plan_set=PRESETS["full-efficient-noisy-steady"].plan_set)
+        == (PRESETS["full-efficient-noisy-steady"])
+    )
+
+
+def test_the_lift_check_is_off_in_the_paper_variants_and_their_outcomes_are_unchanged(
+    tmp_path: Path,
+) -> None:
+    """Problems 4 and 14 under the paper's full models (and the noisy one): the solutions rows
+    as committed in reports/solutions.csv (computed before the lift check existed)."""
+    names = (*PAPER_VARIANTS, "full-efficient-noisy")
+    for name in names:
+        assert not PRESETS[name].physics.check_lifts
+        assert "check_lifts" not in PRESETS[name].describe()
+    run = run_model([problem(4), problem(14)], [PRESETS[n] for n in names], cache_dir=tmp_path)
+    got = [{k: str(v) for k, v in row.items()} for row in solution_rows(run)]
+    with REPORTED.open(newline="") as f:
+        committed = [
+            r for r in csv.DictReader(f) if r["problem"] in ("4", "14") and r["variant"] in names
+        ]
+    key = lambda r: (r["variant"], r["problem"], r["solution"])  # noqa: E731
+    assert sorted(got, key=key) == sorted(committed, key=key)
+
+
+def test_lifting_b_off_y_is_checked_and_steadying_y_makes_problem_14_safer(
+    tmp_path: Path,
+) -> None:
+    """The fragile moment of problem 14, B lifted off Y (Y 1.6 mm inside R's edge), is seen only
+    with the lift check; with Y steadied it surely stands, so the steadying plan now has a
+    higher P(stable) and fewer expected falls than the one-hand plan (both end in the target,
+    P(stable) 2/11)."""
+    p14 = problem(14)
+    rollouts = Rollouts(p14, Cache(tmp_path))
+    one_hand, steadying = (
+        {n: rollouts.outcome(plan, PRESETS[n].plan_set, PRESETS[n].execution) for n in NOISY}
+        for plan in plans_14()
+    )
+    for o in (*one_hand.values(), *steadying.values()):
+        assert o.survived and not o.falls and not o.lift_falls
+    # Without the lift check: the same P(stable), the target's.
+    assert one_hand["full-efficient-noisy"].p_stable == pytest.approx(2 / 11)
+    # With it: one more configuration per Fix, B 3 cm above Y.
+    lifted_b = one_hand["full-efficient-noisy-steady"].perceived[1]
+    assert len(one_hand["full-efficient-noisy-steady"].perceived) == 3
+    assert 0.3 < lifted_b.p_stable < 0.7  # 15/32 under the prior
+    assert one_hand["full-efficient-noisy-lifts"] == one_hand["full-efficient-noisy-steady"]
+    steady = steadying["full-efficient-noisy-steady"]
+    assert len(steady.perceived) == 5 and steady.perceived[2].p_stable == 1.0  # Y steadied
+    assert steady.p_stable > one_hand["full-efficient-noisy-steady"].p_stable
+    assert steady.expected_falls < one_hand["full-efficient-noisy-steady"].expected_falls
+    assert steady.p_stable == pytest.approx(2 / 11)
+
+
+def test_without_noise_the_lift_check_is_the_deterministic_check(tmp_path: Path) -> None:
+    """Zero perceptual noise: every configuration's P(stable), lifted ones included, is 1 or 0
+    with the unperturbed verdict, and the outcomes are the deterministic physics'. Problem 14
+    as given (every lift stands), and with Y 5 mm past R's edge, where B's weight alone keeps Y
+    on R: lifting B off it drops Y, which the rest of the plan cannot recover from."""
+    p14 = problem(14)
+    y = p14.initial.block("Y").pose
+    past = Pose(-0.0300, y.z, y.angle)
+    tipping = replace(p14, initial=p14.initial.with_poses({"Y": past}))
+    exact = Physics(DART, check_lifts=True)
+    zero = Physics(DART, perception=Perception(0.0, 0.0, 0.0), check_lifts=True)
+    plans = PlanSet("all", steady=True)
+    seen_fall = False
+    for prob in (p14, tipping):
+        rollouts = Rollouts(prob, Cache(tmp_path))
+        for plan in plans.solve(p14).plans:
+            a = rollouts.outcome(plan, plans, Execution(exact, Body()))
+            b = rollouts.outcome(plan, plans, Execution(zero, Body()))
+            assert (a.survived, a.falls, a.lift_falls, a.effort, a.reason, a.failure) == (
+                b.survived,
+                b.falls,
+                b.lift_falls,
+                b.effort,
+                b.reason,
+                b.failure,
+            )
+            assert all(c.n == 1 for c in b.perceived)
+            lifts = len({s.t for s in plan.steps if s.move.kind in ("place", "fix")})
+            if a.survived:
+                assert len(b.perceived) == plan.makespan + lifts
+                assert b.expected_falls == a.recoverable_falls
+            elif "as the load was lifted" in (a.reason or ""):
+                seen_fall = True
+                assert b.perceived[-1].standing == 0
+    one_hand = Rollouts(tipping, Cache(tmp_path)).outcome(
+        plans_14()[0], plans, Execution(exact, Body())
+    )
+    assert not one_hand.survived and one_hand.reason.startswith("t=2: fell as the load was lifted")
+    assert seen_fall
 
 
 @pytest.mark.slow
