@@ -179,6 +179,11 @@ def test_steadying_is_off_in_the_paper_variants_and_on_in_its_own() -> None:
     )
 
 
+def test_a_lift_check_needs_an_engine() -> None:
+    with pytest.raises(ValueError, match="check_lifts=True"):
+        Physics(None, check_lifts=True)
+
+
 def test_the_lift_check_is_off_in_the_paper_variants_and_their_outcomes_are_unchanged(
     tmp_path: Path,
 ) -> None:

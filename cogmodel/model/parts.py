@@ -111,6 +111,8 @@ class Physics:
                 "Physics.engine must be an engine (cogmodel.physics.DART, PYMUNK) or None, "
                 f"got {self.engine!r}"
             )
+        if self.check_lifts and self.engine is None:
+            raise ValueError("Physics(check_lifts=True) needs an engine to check with")
 
     @property
     def name(self) -> str:
