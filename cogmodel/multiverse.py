@@ -15,15 +15,20 @@ Variants that several specifications share (the symbolic ones do not depend on t
 predicted and fitted once. Predictions go through :func:`~cogmodel.model.predict.run_model` and
 its disk cache, so a second run costs only the fits.
 
-Extension point: a new physics (the probabilistic one) is one more entry in :data:`ENGINES`
-(and, if it is not a :class:`~cogmodel.model.parts.Physics` with an engine, a new branch in
-:func:`swap_physics`); a new open choice is one more field of :class:`Specification`, one more
-entry of :data:`CHOICES` and, if it is a part, one more entry of :data:`PART_SWAPS`.
+Extension point: a new physics is one more entry in :data:`PHYSICS` (a label and how it builds
+the :class:`~cogmodel.model.parts.Physics` part at a threshold); a new open choice is one more
+field of :class:`Specification`, one more entry of :data:`CHOICES` and, if it is a part, one more
+entry of :data:`PART_SWAPS`.
+
+:func:`write` also leaves ``specifications.json``: the claims' sentences and the key of the inputs
+they were computed from (:func:`inputs_key`), which ``cogmodel reproduce`` reads to put the
+robustness sentence in its summary, or to say that the curve is stale (:func:`robustness`).
 """
 
 from __future__ import annotations
 
 import itertools
+import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
@@ -33,6 +38,7 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from cogmodel.cache import code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
 from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
@@ -41,13 +47,20 @@ from cogmodel.fitting.fit import cross_validate, fit, make_spec
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.parts import Physics
 from cogmodel.model.predict import ModelRun, run_model
+from cogmodel.model.rollout import rollout_code
 from cogmodel.model.variants import PAPER_VARIANTS, PRESETS, Variant
-from cogmodel.physics import DART, PYMUNK, Engine
+from cogmodel.physics import DART, PYMUNK, Perception, StabilitySettings
 from cogmodel.scene import Problem
 
-#: The engines of the physics choice, by the label the outputs use ("none": no physics check).
-#: The probabilistic physics joins here.
-ENGINES: dict[str, Engine | None] = {"none": None, "dart": DART, "pymunk": PYMUNK}
+#: The physics choice, by the label the outputs use: how each builds the Physics part at a
+#: stability threshold ("none": no physics check; "dart-noisy": DART under the perceptual-noise
+#: prior, :class:`~cogmodel.physics.Perception`, as in the ``full-noisy`` presets).
+PHYSICS: dict[str, Callable[[StabilitySettings], Physics] | None] = {
+    "none": None,
+    "dart": lambda stability: Physics(DART, stability),
+    "pymunk": lambda stability: Physics(PYMUNK, stability),
+    "dart-noisy": lambda stability: Physics(DART, stability, perception=Perception()),
+}
 #: The choice rules, by label.
 RULES: dict[str, type[ChoiceRule]] = {"sum": SumRule, "mean": MeanRule}
 
@@ -59,7 +72,7 @@ CHOICES: dict[str, tuple[object, ...]] = {
     "choice_rule": tuple(RULES),
     "temperature": ("fixed", "fitted"),
     "lapse_rate": ("none", "fitted"),
-    "physics": tuple(ENGINES),
+    "physics": tuple(PHYSICS),
     "threshold": (0.05, 0.1, 0.2),
 }
 #: The combinations that mean nothing, and why: they are left out of :func:`grid` (and counted).
@@ -131,7 +144,8 @@ def swap_physics(base: Variant, spec: Specification) -> object:
     if base.physics.engine is None:
         return base.physics
     stability = replace(base.physics.stability, threshold=spec.threshold)
-    return Physics(ENGINES[spec.physics], stability)
+    build = PHYSICS[spec.physics]
+    return Physics(None, stability) if build is None else build(stability)
 
 
 def swap_choice(base: Variant, spec: Specification) -> object:
@@ -260,6 +274,7 @@ CSV_COLUMNS = (
 )
 CSV = "specifications.csv"
 MARKDOWN = "specifications.md"
+SUMMARY = "specifications.json"
 FIGURE = "fig_specifications.png"
 
 
@@ -303,6 +318,8 @@ class Multiverse:
     n_samples: int
     seed: int
     seconds: dict[str, float]
+    #: :func:`inputs_key` of the problems and data it was computed from.
+    inputs: str = ""
 
     def rows(self) -> list[dict[str, object]]:
         """specifications.csv: one row per specification, variant and experiment; a claim's
@@ -418,8 +435,49 @@ def run(
         "cpu (this process)": time.process_time() - c0,
     }
     return Multiverse(
-        tuple(specifications), estimates, tuple(claims), model, n_samples, seed, seconds
+        tuple(specifications),
+        estimates,
+        tuple(claims),
+        model,
+        n_samples,
+        seed,
+        seconds,
+        inputs_key(problems, data),
     )
+
+
+def inputs_key(problems: Sequence[Problem], data: pd.DataFrame) -> str:
+    """What a curve is computed from: the problems, the data and the code behind the
+    predictions, fits and claims. A report whose own key differs is looking at a stale curve."""
+    code = rollout_code() + code_fingerprint(
+        "cogmodel.model", "cogmodel.fitting", "cogmodel.multiverse"
+    )
+    table = {str(c): data[c].tolist() for c in data.columns}
+    return content_key("multiverse-inputs", (tuple(problems), table), code)
+
+
+def robustness(folder: Path | str, problems: Sequence[Problem], data: pd.DataFrame) -> list[str]:
+    """The report summary's sentences on the claims' robustness, from the curve that
+    ``cogmodel multiverse`` left in ``folder``; empty when there is none."""
+    path = Path(folder) / SUMMARY
+    if not path.exists():
+        return []
+    try:
+        saved = json.loads(path.read_text())
+        key, n, total = saved["inputs"], int(saved["specifications"]), int(saved["meaningful"])
+        sentences = [str(x) for x in saved["sentences"]]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        return [f"Robustness: `{SUMMARY}` cannot be read ({exc}); run `make multiverse` again."]
+    if key != inputs_key(problems, data):
+        return [
+            f"Robustness: the specification curve in `{MARKDOWN}` was computed from other "
+            "problems, data or code than this report; run `make multiverse` again."
+        ]
+    part = "all" if n == total else f"{n} of the {total}"
+    return [
+        f"Robustness across the open modelling choices (`cogmodel multiverse`, {part} "
+        f"specifications, `{MARKDOWN}`): " + " ".join(sentences)
+    ]
 
 
 def plan_counts(result: Multiverse) -> dict[str, int]:
@@ -452,8 +510,8 @@ def markdown(result: Multiverse, command: str = "") -> str:
         "to each experiment (beta = 1 and no lapse is the paper's formula, with nothing fitted), "
         "cross-validated (leave one problem out) and bootstrapped "
         f"({result.n_samples} paired resamples, seed {result.seed}); a claim holds when "
-        "full-efficient's r exceeds the other variant's, and p is the share of resamples in "
-        "which it does not.",
+        "full-efficient's r exceeds the other variant's, and p is the one-sided p of the "
+        "bootstrap test centred at the observed difference.",
         "",
         "## Claims",
         "",
@@ -557,7 +615,7 @@ def figure(result: Multiverse):  # -> matplotlib Figure
 
 
 def write(result: Multiverse, out: Path | str, command: str = "") -> list[Path]:
-    """specifications.csv, specifications.md and the figure, in ``out``."""
+    """specifications.csv, specifications.md, specifications.json and the figure, in ``out``."""
     import matplotlib.pyplot as plt
 
     out = Path(out)
@@ -568,4 +626,12 @@ def write(result: Multiverse, out: Path | str, command: str = "") -> list[Path]:
     finally:
         plt.close(fig)
     written.append(atomic_write(out / MARKDOWN, markdown(result, command)))
+    summary = {
+        "inputs": result.inputs,
+        "specifications": len(result.specifications),
+        "meaningful": len(grid()),
+        "command": command,
+        "sentences": result.sentences(),
+    }
+    written.append(atomic_write(out / SUMMARY, json.dumps(summary, indent=1) + "\n"))
     return written

@@ -37,7 +37,7 @@ def test_the_grid_is_every_meaningful_combination_exactly_once():
     without_physics = n_product // len(mv.CHOICES["physics"])
     dropped = without_physics - without_physics // len(mv.CHOICES["threshold"])
     assert mv.excluded() == dropped == 96
-    assert len(specs) == n_product - dropped == 336
+    assert len(specs) == n_product - dropped == 480
     for values in itertools.product(*mv.CHOICES.values()):
         spec = mv.Specification(*values)
         expected = spec.physics != "none" or spec.threshold == 0.1
@@ -49,7 +49,7 @@ def test_the_grid_is_every_meaningful_combination_exactly_once():
 
 def test_only_and_bad_options():
     part = mv.grid({"fix_rule": ["final"], "max_extra_moves": [0, 2]})
-    assert len(part) == 336 // 2 // 3 * 2
+    assert len(part) == 480 // 2 // 3 * 2
     assert {s.max_extra_moves for s in part} == {0, 2}
     with pytest.raises(CogmodelError, match="max_extra_moves"):
         mv.Specification(max_extra_moves=3)
@@ -74,6 +74,9 @@ def test_a_specification_swaps_the_parts_of_the_paper_variants():
     ).variant(SYMBOLIC)
     assert mv.Specification(physics="none").variant(FULL_EFFICIENT).physics == NO_PHYSICS
     assert mv.PAPER.variant(FULL_EFFICIENT).physics.engine is DART
+    noisy = mv.Specification(physics="dart-noisy", threshold=0.05).variant(FULL_EFFICIENT).physics
+    assert noisy.engine is DART and noisy.perception is not None
+    assert noisy.stability.threshold == 0.05
     assert mv.Specification(temperature="fitted", lapse_rate="fitted").free == ("beta", "lapse")
     assert mv.PAPER.free == ()
 

@@ -135,7 +135,7 @@ def run(args: argparse.Namespace) -> int:
     out = output_folder(
         args, "multiverse", [("--problems", DEFAULT_PROBLEMS), ("--data", DEFAULT_DATA)]
     )
-    out.check([multiverse.CSV, multiverse.MARKDOWN, multiverse.FIGURE])
+    out.check([multiverse.CSV, multiverse.MARKDOWN, multiverse.SUMMARY, multiverse.FIGURE])
     check_cache(args, out)
     print(f"{len(specs)} specifications x 4 variants on {len(problems)} problems ...", flush=True)
     result = compute(args, problems, data, specs)
