@@ -36,8 +36,10 @@ from tqdm.auto import tqdm
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
 from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
+from cogmodel.fitting.crossval import cross_validate
 from cogmodel.fitting.data import Observations, experiments
-from cogmodel.fitting.fit import cross_validate, fit, make_spec
+from cogmodel.fitting.fit import fit
+from cogmodel.fitting.spec import make_spec
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.parts import Physics
 from cogmodel.model.predict import ModelRun, run_model

@@ -43,25 +43,16 @@ from cogmodel.fitting.bootstrap import (
     refit,
 )
 from cogmodel.fitting.ceiling import NoiseCeiling, noise_ceiling
+from cogmodel.fitting.crossval import CrossValidation, cross_validate
 from cogmodel.fitting.data import Observations, experiments
-from cogmodel.fitting.fit import (
-    BETA_GRID,
-    BETA_MAX,
-    ChoiceModel,
-    CrossValidation,
-    Fit,
-    FitSpec,
-    Predictions,
-    cross_validate,
-    fit,
-    make_spec,
-    pearson_r,
-    refine,
-    rmse,
-)
+from cogmodel.fitting.fit import ChoiceModel, fit
 from cogmodel.fitting.likelihood import EPS, METHODS, BetaMean, Binomial, Gaussian, likelihood_for
+from cogmodel.fitting.optimise import refine
 from cogmodel.fitting.profile import Profile, profile, profile_interval
 from cogmodel.fitting.protocol import PAPER_CLAIMS, PaperProtocol, paper_protocol
+from cogmodel.fitting.result import Fit
+from cogmodel.fitting.spec import BETA_GRID, BETA_MAX, FitSpec, Predictions, make_spec
+from cogmodel.fitting.stats import pearson_r, rmse
 
 __all__ = [
     "BETA_GRID",

@@ -25,18 +25,13 @@ from cogmodel.fitting.bootstrap import (
     refit,
 )
 from cogmodel.fitting.ceiling import NoiseCeiling, noise_ceiling
+from cogmodel.fitting.crossval import CrossValidation, cross_validate
 from cogmodel.fitting.data import Observations, columns_for, experiments
-from cogmodel.fitting.fit import (
-    CrossValidation,
-    Fit,
-    Predictions,
-    cross_validate,
-    fit,
-    make_spec,
-    pearson_r,
-)
+from cogmodel.fitting.fit import fit
 from cogmodel.fitting.protocol import PaperProtocol, paper_protocol
-from cogmodel.fitting.summary import analysis_summary
+from cogmodel.fitting.result import Fit, analysis_summary
+from cogmodel.fitting.spec import Predictions, make_spec
+from cogmodel.fitting.stats import pearson_r
 
 #: Fewer problems than this and the report and the CLI flag the data as small: at n = 10 the 95%
 #: Fisher-z interval of an r of .7 (the paper's size of effect) is [.13, .92], at n = 8

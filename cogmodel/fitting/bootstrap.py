@@ -4,13 +4,13 @@ One set of resamples is drawn per analysis and shared by every variant and exper
 a comparison of two variants is paired: both are refitted on the very same resampled data.
 
 Refitting in every sample is a grid search done as matrix algebra: the per-problem
-log-likelihood on the parameter grid of :class:`~cogmodel.fitting.fit.FitSpec` is computed once;
+log-likelihood on the parameter grid of :class:`~cogmodel.fitting.spec.FitSpec` is computed once;
 a resample's log-likelihood on the whole grid is then (problem multiplicities) @ (grid matrix),
 and its estimate is the argmax. When participants are resampled too, the data features change per
 sample, and the product runs over (feature, problem) pairs instead. The grid's relative step in
-beta is about 7% (see :data:`~cogmodel.fitting.fit.BETA_GRID`); r hardly moves within a step.
+beta is about 7% (see :data:`~cogmodel.fitting.spec.BETA_GRID`); r hardly moves within a step.
 A fit of other parameters (a cost weight) is refitted on its spec's grid too, whose axes for
-those parameters are coarse (:data:`~cogmodel.fitting.fit.EXTRA_GRID_POINTS`).
+those parameters are coarse (:data:`~cogmodel.fitting.spec.EXTRA_GRID_POINTS`).
 """
 
 from __future__ import annotations
@@ -20,7 +20,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogmodel.fitting.data import Observations, columns_for
-from cogmodel.fitting.fit import FitSpec, pearson_r
+from cogmodel.fitting.spec import FitSpec
+from cogmodel.fitting.stats import pearson_r
 
 #: Samples per chunk of the vectorised refit (bounds memory at about chunk x grid floats).
 CHUNK = 500

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cogmodel.fitting.data import Observations
-from cogmodel.fitting.fit import pearson_r
+from cogmodel.fitting.stats import pearson_r
 
 #: Random splits averaged by the split-half method.
 SPLITS = 1000

@@ -18,46 +18,16 @@ with several local optima or crossings can therefore give an interval that is to
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
-from scipy.optimize import brentq, minimize
-from scipy.stats import chi2
+from scipy.optimize import brentq
 
-if TYPE_CHECKING:
-    from cogmodel.fitting.fit import Fit, FitSpec
+from cogmodel.fitting.optimise import maximum, optimise
+from cogmodel.fitting.result import CRITICAL, CRITICAL_AT_BOUND, Fit
+from cogmodel.fitting.spec import FitSpec
 
-#: Interval level and the critical values of 2 ln LR: chi2(1) inside, chi-bar-square at a bound.
-LEVEL = 0.95
-CRITICAL = float(chi2.ppf(LEVEL, 1))
-CRITICAL_AT_BOUND = float(chi2.ppf(2.0 * LEVEL - 1.0, 1))
 #: Points of a profile curve (:func:`profile`) unless told otherwise.
 PROFILE_POINTS = 41
-
-
-def optimise(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:
-    """Maximise the weighted log-likelihood from ``start`` with scipy's bounded L-BFGS-B.
-
-    A plain optimiser without statsmodels' results (no Hessian): for profiles and
-    cross-validation, where only the maximum is wanted. Never ends worse than ``start``.
-    """
-    start = np.asarray(start, dtype=float)
-    if start.size == 0:
-        return start
-
-    def nll(x: np.ndarray) -> float:
-        return -float(spec.loglikeobs(x) @ weights)
-
-    res = minimize(nll, start, method="L-BFGS-B", bounds=spec.bounds)
-    return res.x if res.fun <= nll(start) else start
-
-
-def maximum(spec: FitSpec, weights: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-    """The maximum of the (weighted) log-likelihood: best grid point, then :func:`optimise`."""
-    w = np.ones(spec.observations.n_problems) if weights is None else weights
-    start = spec.grid_params[int(np.argmax(spec.grid_loglik_obs() @ w))]
-    params = optimise(spec, w, start)
-    return params, float(spec.loglikeobs(params) @ w)
 
 
 @dataclass(frozen=True, eq=False)

@@ -33,7 +33,8 @@ from cogmodel.fitting.bootstrap import (
 )
 from cogmodel.fitting.ceiling import NoiseCeiling, noise_ceiling
 from cogmodel.fitting.data import Observations, columns_for, experiments
-from cogmodel.fitting.fit import Predictions, pearson_r
+from cogmodel.fitting.spec import Predictions
+from cogmodel.fitting.stats import pearson_r
 from cogmodel.model.variants import PAPER_VARIANTS
 
 __all__ = [

@@ -20,8 +20,8 @@ from cogmodel.fileio import atomic_write, save_figure
 from cogmodel.fitting import EPS, Analysis
 from cogmodel.fitting.analysis import MAX_UNDEFINED_SHARE, MIN_PROBLEMS
 from cogmodel.fitting.bootstrap import TEST_METHOD
-from cogmodel.fitting.fit import BETA_GRID, BETA_MAX, LAPSE_GRID, LAPSE_MAX
 from cogmodel.fitting.protocol import PAPER_HUMAN_R, PAPER_SOURCE, PaperProtocol
+from cogmodel.fitting.spec import BETA_GRID, BETA_MAX, LAPSE_GRID, LAPSE_MAX
 from cogmodel.model.variants import Variant, describe_part
 from cogmodel.report.figures import problem_bars, scatter_grid
 

@@ -1,9 +1,12 @@
-"""statsmodels-style text summaries of fits: one fit in full, or every fit of an analysis compactly.
+"""A maximum-likelihood fit's results (:class:`Fit`) and their statsmodels-style text tables.
 
 statsmodels' own ``results.summary()`` does not fit these models: it reports "Df Model: 0" (there
 are no regressors) and Wald intervals, value +- 1.96 SE, which cross a bound (beta = 0 gives
 [-0.099, 0.099]). These tables print the profile-likelihood interval instead, which stops at the
 bound, and no SE where the estimate lies on a bound (its SE is undefined there).
+
+The intervals' level and critical values are defined here, with the results that carry them;
+:mod:`cogmodel.fitting.profile` computes the intervals.
 """
 
 from __future__ import annotations
@@ -11,15 +14,81 @@ from __future__ import annotations
 import math
 import textwrap
 from collections.abc import Iterable
-from typing import TYPE_CHECKING
+from dataclasses import dataclass, field
+from typing import Any
 
-from cogmodel.fitting.profile import CRITICAL, CRITICAL_AT_BOUND
+import numpy as np
+from scipy.special import gammaincinv
 
-if TYPE_CHECKING:
-    from cogmodel.fitting.fit import Fit
+
+def chi2_1_quantile(q: float) -> float:
+    """The q quantile of chi2(1): scipy.stats.chi2.ppf's own formula, 2 gammaincinv(1/2, q)
+    (scipy.stats costs a second of import time)."""
+    return float(2.0 * gammaincinv(0.5, q))
+
+
+#: Interval level and the critical values of 2 ln LR: chi2(1) inside, chi-bar-square at a bound
+#: (see :mod:`cogmodel.fitting.profile`).
+LEVEL = 0.95
+CRITICAL = chi2_1_quantile(LEVEL)
+CRITICAL_AT_BOUND = chi2_1_quantile(2.0 * LEVEL - 1.0)
 
 WIDTH = 78
 DASH = "\u2014"
+
+
+@dataclass(frozen=True, eq=False)
+class Fit:
+    """The maximum-likelihood fit of one variant to one experiment, and how it was made.
+
+    ``params``, ``se`` and ``bounds`` are keyed by short name (``beta``, ``lapse``,
+    ``cost.fall``, the nuisance); ``intervals`` holds the profile-likelihood interval of each
+    free model parameter (:mod:`cogmodel.fitting.profile`); ``fixed`` the values of the other
+    declared parameters; ``model`` the variant's :meth:`~cogmodel.model.variants.Variant.describe`
+    (empty if the predictions do not carry their variant).
+    """
+
+    variant: str
+    experiment: str
+    likelihood: str
+    params: dict[str, float]
+    se: dict[str, float]
+    loglik: float
+    aic: float
+    bic: float
+    r: float
+    rmse: float
+    problems: tuple[int, ...]
+    observed: np.ndarray
+    predicted: np.ndarray
+    converged: bool
+    results: Any = field(repr=False, default=None)
+    free: tuple[str, ...] = ("choice.beta",)
+    fixed: dict[str, float] = field(default_factory=dict)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
+    intervals: dict[str, tuple[float, float]] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+    grid: str = ""
+    optimizer: str = ""
+    model: str = ""
+
+    @property
+    def beta(self) -> float:
+        """The fitted beta, or the fixed one when beta was not free."""
+        return self.params.get("beta", self.fixed.get("beta", float("nan")))
+
+    @property
+    def beta_ci(self) -> tuple[float, float]:
+        """The profile-likelihood interval of beta (NaN when beta was not free)."""
+        return self.intervals.get("beta", (float("nan"), float("nan")))
+
+    def summary(self) -> str:
+        """A statsmodels-style table: header, then each parameter's value, SE and profile CI."""
+        return fit_summary(self)
+
+    @property
+    def lapse(self) -> float:
+        return self.params.get("lapse", float("nan"))
 
 
 def _num(x: float, digits: int = 4) -> str:
@@ -41,7 +110,7 @@ def _fixed(values: dict[str, float]) -> str:
 
 
 def fit_summary(fit: Fit) -> str:
-    """The full table of one fit (see :meth:`cogmodel.fitting.fit.Fit.summary`)."""
+    """The full table of one fit (:meth:`Fit.summary`)."""
     k = len(fit.params)
     title = f"Maximum-likelihood fit: {fit.variant} / {fit.experiment}"
     head = _pairs(
