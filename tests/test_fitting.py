@@ -23,6 +23,7 @@ from cogmodel.fitting import (
     pearson_r,
     refit,
 )
+from cogmodel.fitting.bootstrap import best_on_grid
 from cogmodel.fitting.likelihood import loglik_obs, squeeze
 from cogmodel.model.choice import SolutionCosts, SumRule, VariantPredictions
 
@@ -164,6 +165,20 @@ def test_bootstrap_refit_equals_an_explicit_fit_on_the_resampled_data(truth):
         assert boot.r[s] == pytest.approx(
             np.corrcoef(np.repeat(p, rep), np.repeat(obs.value, rep))[0, 1]
         )
+
+
+def test_branch_and_bound_finds_the_first_maximum_of_the_whole_product():
+    rng = np.random.default_rng(3)
+    shape = (3, 40, 5)
+    # smooth in beta like a log-likelihood, with exact ties (repeated beta columns)
+    betas = np.repeat(np.linspace(0.0, 2.0, 20), 2)
+    centre = rng.normal(1.0, 0.5, (12, shape[0], 1, shape[2]))
+    per_problem = -((betas[None, None, :, None] - centre) ** 2) * rng.random((12, 1, 1, 1))
+    per_problem = per_problem.reshape(12, -1)
+    w = rng.multinomial(12, np.ones(12) / 12, size=300).astype(float)
+    w[:5] = 0.0
+    w[:5, 0] = 12.0  # one problem only: many ties
+    assert np.array_equal(best_on_grid(w, per_problem, shape), np.argmax(w @ per_problem, axis=1))
 
 
 def test_bootstrap_is_seeded(truth):

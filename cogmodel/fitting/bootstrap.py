@@ -6,7 +6,9 @@ a comparison of two variants is paired: both are refitted on the very same resam
 Refitting in every sample is a grid search done as matrix algebra: the per-problem
 log-likelihood on the parameter grid of :class:`~cogmodel.fitting.spec.FitSpec` is computed once;
 a resample's log-likelihood on the whole grid is then (problem multiplicities) @ (grid matrix),
-and its estimate is the argmax. When participants are resampled too, the data features change per
+and its estimate is the argmax, found by branch and bound over blocks of the grid
+(:func:`best_on_grid`: the same argmax, a tenth of the work on a grid with a nuisance axis).
+When participants are resampled too, the data features change per
 sample, and the product runs over (feature, problem) pairs instead. The grid's relative step in
 beta is about 7% (see :data:`~cogmodel.fitting.spec.BETA_GRID`); r hardly moves within a step.
 A fit of other parameters (a cost weight) is refitted on its spec's grid too, whose axes for
@@ -128,25 +130,60 @@ def refit(spec: FitSpec, samples: Resamples, chunk: int = CHUNK) -> BootstrapFit
     """Refit ``spec`` on the grid in every resample; r is weighted by problem multiplicity."""
     obs, lik = spec.observations, spec.likelihood
     w, values, counts = samples.data_for(obs)
-    resampled_data = obs.experiment in samples.values
     p_rows = spec.grid_predictions.reshape(-1, obs.n_problems)[spec.grid_p_index]
-    betas = spec.grid_beta
-    coefs = spec.grid_coefs  # (F, G, I)
-    flat = coefs.transpose(0, 2, 1).reshape(-1, coefs.shape[1])  # (F * I, G)
-    per_problem = None if resampled_data else spec.grid_loglik_obs().T  # (I, G)
-    r = np.empty(samples.n_samples)
-    beta = np.empty(samples.n_samples)
-    for start in range(0, samples.n_samples, chunk):
-        sl = slice(start, start + chunk)
-        if per_problem is None:
+    if obs.experiment in samples.values:  # participants resampled: the features change too
+        coefs = spec.grid_coefs  # (F, G, I)
+        flat = coefs.transpose(0, 2, 1).reshape(-1, coefs.shape[1])  # (F * I, G)
+        best = np.empty(samples.n_samples, dtype=int)
+        for start in range(0, samples.n_samples, chunk):
+            sl = slice(start, start + chunk)
             x = lik.features(values[sl], counts[sl]) * w[sl]  # (F, s, I)
-            ll = np.einsum("fsi->sfi", x).reshape(x.shape[1], -1) @ flat
-        else:
-            ll = w[sl] @ per_problem
-        best = np.argmax(ll, axis=1)
-        r[sl] = pearson_r(p_rows[best], values[sl], w[sl])
-        beta[sl] = betas[best]
-    return BootstrapFit(spec.predictions.variant, obs.experiment, r, beta)
+            best[sl] = np.argmax(np.einsum("fsi->sfi", x).reshape(x.shape[1], -1) @ flat, axis=1)
+    else:
+        shape = (*spec.grid_predictions.shape[:2], lik.nuisance_grid().size)
+        best = best_on_grid(w, spec.grid_loglik_obs().T, shape)
+    r = pearson_r(p_rows[best], values, w)
+    return BootstrapFit(spec.predictions.variant, obs.experiment, r, spec.grid_beta[best])
+
+
+def best_on_grid(w: np.ndarray, per_problem: np.ndarray, shape: tuple[int, int, int]) -> np.ndarray:
+    """``np.argmax(w @ per_problem, axis=1)`` (the first maximum) without the whole product.
+
+    ``w`` (samples x problems) is non-negative, ``per_problem`` (problems x grid) the grid's
+    log-likelihoods, the grid ordered as ``shape`` = (first axis, betas, nuisance). Branch and
+    bound: a block (all betas at one point of the other axes) can hold a sample's maximum only
+    if the sample's weights times the block's per-problem maxima reach the best value found so
+    far; the beta axis is where the log-likelihood moves least, so few blocks qualify (about 1%
+    of the grid on the paper's data) and only those are multiplied out.
+    """
+    n_first, n_betas, n_nuis = shape
+    n_samples, n_problems = w.shape
+    # blocks[k] = the columns of block k = (first a, nuisance h), k = a * n_nuis + h
+    cube = per_problem.reshape(n_problems, n_first, n_betas, n_nuis)
+    blocks = np.ascontiguousarray(cube.transpose(1, 3, 0, 2).reshape(-1, n_problems, n_betas))
+    upper = w @ cube.max(axis=2).reshape(n_problems, -1)  # (samples, blocks)
+    # rounding: both sides are sums of the same non-negative weights times values
+    slack = 1e-9 * (1.0 + w @ np.abs(per_problem).max(axis=1))
+    first_g = (np.arange(n_first)[:, None] * n_betas * n_nuis + np.arange(n_nuis)).ravel()
+    best_value = np.full(n_samples, -np.inf)
+    best = np.zeros(n_samples, dtype=int)
+
+    def visit(k: int, rows: np.ndarray) -> None:
+        values = w[rows] @ blocks[k]  # (rows, betas)
+        j = np.argmax(values, axis=1)
+        v = values[np.arange(rows.size), j]
+        g = first_g[k] + j * n_nuis
+        better = (v > best_value[rows]) | ((v == best_value[rows]) & (g < best[rows]))
+        best_value[rows[better]], best[rows[better]] = v[better], g[better]
+
+    start = np.argmax(upper, axis=1)  # each sample's most promising block first
+    for k in np.unique(start):
+        visit(int(k), np.flatnonzero(start == k))
+    needed = upper >= (best_value - slack)[:, None]
+    needed[np.arange(n_samples), start] = False
+    for k in np.flatnonzero(needed.any(axis=0)):
+        visit(int(k), np.flatnonzero(needed[:, k]))
+    return best
 
 
 def human_r(a: Observations, b: Observations, samples: Resamples) -> np.ndarray:
