@@ -173,8 +173,9 @@ def test_branch_and_bound_finds_the_first_maximum_of_the_whole_product():
     # smooth in beta like a log-likelihood, with exact ties (repeated beta columns)
     betas = np.repeat(np.linspace(0.0, 2.0, 20), 2)
     centre = rng.normal(1.0, 0.5, (12, shape[0], 1, shape[2]))
-    per_problem = -((betas[None, None, :, None] - centre) ** 2) * rng.random((12, 1, 1, 1))
-    per_problem = per_problem.reshape(12, -1)
+    cube = -((betas[None, None, :, None] - centre) ** 2) * rng.random((12, 1, 1, 1))
+    cube[:, 2] = cube[:, 0]  # ties across blocks too
+    per_problem = cube.reshape(12, -1)
     w = rng.multinomial(12, np.ones(12) / 12, size=300).astype(float)
     w[:5] = 0.0
     w[:5, 0] = 12.0  # one problem only: many ties
