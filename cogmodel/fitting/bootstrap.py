@@ -27,6 +27,10 @@ from cogmodel.fitting.stats import pearson_r
 
 #: Samples per chunk of the vectorised refit (bounds memory at about chunk x grid floats).
 CHUNK = 500
+#: Grids with fewer points are searched by the whole product, larger ones by
+#: :func:`best_on_grid`: a small product (the binomial's 1,210 points) costs less than the
+#: bookkeeping, and its argmax is the plain product's to the last bit.
+BRANCH_MIN_GRID = 5000
 
 
 @dataclass(frozen=True, eq=False)
@@ -139,6 +143,14 @@ def refit(spec: FitSpec, samples: Resamples, chunk: int = CHUNK) -> BootstrapFit
             sl = slice(start, start + chunk)
             x = lik.features(values[sl], counts[sl]) * w[sl]  # (F, s, I)
             best[sl] = np.argmax(np.einsum("fsi->sfi", x).reshape(x.shape[1], -1) @ flat, axis=1)
+    elif spec.grid_params.shape[0] < BRANCH_MIN_GRID:
+        per_problem = spec.grid_loglik_obs().T  # (I, G)
+        best = np.concatenate(
+            [
+                np.argmax(w[start : start + chunk] @ per_problem, axis=1)
+                for start in range(0, samples.n_samples, chunk)
+            ]
+        )
     else:
         shape = (*spec.grid_predictions.shape[:2], lik.nuisance_grid().size)
         best = best_on_grid(w, spec.grid_loglik_obs().T, shape)

@@ -44,11 +44,18 @@ def cross_validate(spec: FitSpec) -> CrossValidation:
     per_problem = spec.grid_loglik_obs()
     total = per_problem.sum(axis=1)
     n = spec.observations.n_problems
+    keep = 1.0 - np.eye(n)  # row i: the weights of fold i
+    starts = np.argmax(total[:, None] - per_problem, axis=0)
+    fitted = np.empty((n, spec.grid_params.shape[1]))
+    for g in np.unique(starts):  # folds with the same start share refine's fine grid
+        folds = np.flatnonzero(starts == g)
+        start = spec.grid_params[g]
+        if spec.beta_path:
+            fitted[folds] = refine(spec, keep[folds], start)
+        else:
+            fitted[folds] = [optimise(spec, keep[i], start) for i in folds]
     predicted, betas, held_out = np.empty(n), np.empty(n), np.empty(n)
-    for i in range(n):
-        keep = (np.arange(n) != i).astype(float)
-        start = spec.grid_params[int(np.argmax(total - per_problem[:, i]))]
-        params = refine(spec, keep, start) if spec.beta_path else optimise(spec, keep, start)
+    for i, params in enumerate(fitted):
         predicted[i] = spec.predict(params)[i]
         held_out[i] = spec.loglikeobs(params)[i]
         betas[i] = params[0] if spec.beta_path else spec.beta_of(params)

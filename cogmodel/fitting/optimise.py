@@ -24,28 +24,35 @@ def refine(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:
     """Maximise the weighted log-likelihood on a fine grid around a coarse grid point.
 
     One vectorised ``p_one`` call per lapse value instead of an optimiser's many scalar calls:
-    the relative step in beta drops from about 7% to 0.5%.
+    the relative step in beta drops from about 7% to 0.5%. ``weights`` may be a matrix, one
+    row per weighting with this start (cross-validation folds): the likelihood's coefficients
+    on the fine grid are computed once, and the result has one row per weighting.
     """
     obs, lik = spec.observations, spec.likelihood
+    rows = np.atleast_2d(weights)
     betas = _around(BETA_GRID, start[0], 33)
     lapses = _around(LAPSE_GRID, start[1], 9) if spec.fit_lapse else np.zeros(1)
     nuis = _around(lik.nuisance_grid(), start[-1], 17) if lik.nuisance else np.zeros(1)
-    x = lik.features(obs.value, obs.n) * weights
-    const = float((lik.constant(obs.value, obs.n) * weights).sum())
-    best, best_ll = start, -np.inf
+    features, constant = lik.features(obs.value, obs.n), lik.constant(obs.value, obs.n)
+    xs = [features * w for w in rows]
+    consts = [float((constant * w).sum()) for w in rows]
+    best = np.tile(np.asarray(start, dtype=float), (len(rows), 1))
+    best_ll = np.full(len(rows), -np.inf)
     for lapse in lapses:
         at = float(lapse) if spec.fit_lapse else spec.rule_lapse
         p = clip(spec.p_beta(betas, at))[:, None, :]
-        ll = np.einsum("fi,fbhi->bh", x, lik.coefs(p, nuis[None, :, None])) + const
-        b, h = np.unravel_index(int(np.argmax(ll)), ll.shape)
-        if ll[b, h] > best_ll:
-            best_ll = ll[b, h]
-            best = np.array(
-                [betas[b]]
-                + ([lapse] if spec.fit_lapse else [])
-                + ([nuis[h]] if lik.nuisance else [])
-            )
-    return best
+        coefs = lik.coefs(p, nuis[None, :, None])
+        for k, (x, const) in enumerate(zip(xs, consts, strict=True)):
+            ll = np.einsum("fi,fbhi->bh", x, coefs) + const
+            b, h = np.unravel_index(int(np.argmax(ll)), ll.shape)
+            if ll[b, h] > best_ll[k]:
+                best_ll[k] = ll[b, h]
+                best[k] = (
+                    [betas[b]]
+                    + ([lapse] if spec.fit_lapse else [])
+                    + ([nuis[h]] if lik.nuisance else [])
+                )
+    return best if np.ndim(weights) == 2 else best[0]
 
 
 def optimise(spec: FitSpec, weights: np.ndarray, start: np.ndarray) -> np.ndarray:

@@ -24,7 +24,7 @@ import numpy as np
 
 from cogmodel.errors import CogmodelError
 from cogmodel.fitting.data import Observations, columns_for
-from cogmodel.fitting.likelihood import Likelihood, clip, likelihood_for, loglik_obs
+from cogmodel.fitting.likelihood import Likelihood, clip, likelihood_for
 from cogmodel.model.choice import BETA, LAPSE, mix_lapse
 from cogmodel.model.parameters import BETA_MAX, Parameter, qualify, short
 
@@ -233,11 +233,17 @@ class FitSpec:
     def nuisance(self, params: np.ndarray) -> float:
         return float(params[-1]) if self.likelihood.nuisance else 0.0
 
+    @cached_property
+    def _data_terms(self) -> tuple[np.ndarray, np.ndarray]:
+        """The likelihood's data features and constant (the optimisers call loglikeobs often)."""
+        obs, lik = self.observations, self.likelihood
+        return lik.features(obs.value, obs.n), lik.constant(obs.value, obs.n)
+
     def loglikeobs(self, params: np.ndarray) -> np.ndarray:
-        obs = self.observations
-        return loglik_obs(
-            self.likelihood, obs.value, obs.n, self.predict(params), self.nuisance(params)
-        )
+        """Log-likelihood of each observation at ``params`` (as :func:`~cogmodel.fitting.likelihood.loglik_obs`)."""
+        x, const = self._data_terms
+        c = self.likelihood.coefs(clip(self.predict(params)), self.nuisance(params))
+        return (x * c).sum(axis=0) + const
 
     # -- the parameter grid, shared by the start of every fit and by the bootstrap ------------
     @cached_property

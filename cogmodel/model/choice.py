@@ -407,9 +407,10 @@ class VariantPredictions:
 
     def _same_solutions(self, other: VariantPredictions) -> VariantPredictions:
         """``other`` (with these very solutions) sharing the padded costs instead of re-padding:
-        the fitting re-creates predictions with another lapse in every likelihood call."""
-        if "classes" in self.__dict__ and other.solutions is self.solutions:
-            other.__dict__["classes"] = self.__dict__["classes"]
+        the fitting re-creates predictions with another lapse in every likelihood call (the
+        costs are padded here if need be, so that a chain of copies pads once)."""
+        if other.solutions is self.solutions:
+            other.__dict__["classes"] = self.classes
         return other
 
     def with_lapse(self, lapse: float) -> VariantPredictions:
