@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from cogmodel.cli import main
-from cogmodel.fitting import FIT_COLUMNS
+from cogmodel.fitting import COMPARISON_COLUMNS, FIT_COLUMNS
 
 PROBLEMS = """
 format = 1
@@ -162,18 +162,8 @@ def test_new_experiment_end_to_end(experiment):
     assert set(fits["likelihood"]) == {"binomial", "beta"}
     assert (fits["n_problems"] == 6).all()
     comparisons = pd.read_csv(out_a / "comparisons.csv")
-    assert list(comparisons.columns) == [
-        "experiment",
-        "variant_a",
-        "variant_b",
-        "r_diff",
-        "ci_low",
-        "ci_high",
-        "p_two_sided",
-        "p_one_sided",
-        "p_percentile_one_sided",
-        "identical",
-    ]
+    assert list(comparisons.columns) == list(COMPARISON_COLUMNS)
+    assert {"r_diff", "p_two_sided", "p_one_sided", "identical"} <= set(comparisons.columns)
     predictions = pd.read_csv(out_a / "predictions.csv")
     assert set(predictions["variant"]) == set(VARIANTS)
     assert set(predictions["problem"]) == {1, 2, 3, 4, 5, 6}

@@ -8,7 +8,7 @@ twins). Everything random comes from one seed.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 import pandas as pd
@@ -93,18 +93,8 @@ FIT_COLUMNS = (
     "cv_r_no_lapse",
     "cv_loglik_no_lapse",
 )
-COMPARISON_COLUMNS = (
-    "experiment",
-    "variant_a",
-    "variant_b",
-    "r_diff",
-    "ci_low",
-    "ci_high",
-    "p_two_sided",
-    "p_one_sided",
-    "p_percentile_one_sided",
-    "identical",
-)
+#: comparisons.csv: the fields of :class:`~cogmodel.fitting.bootstrap.Comparison`, in order.
+COMPARISON_COLUMNS = tuple(f.name for f in fields(Comparison))
 
 
 @dataclass(frozen=True)

@@ -240,7 +240,8 @@ class FitSpec:
         return lik.features(obs.value, obs.n), lik.constant(obs.value, obs.n)
 
     def loglikeobs(self, params: np.ndarray) -> np.ndarray:
-        """Log-likelihood of each observation at ``params`` (as :func:`~cogmodel.fitting.likelihood.loglik_obs`)."""
+        """Log-likelihood of each observation at ``params``
+        (:func:`~cogmodel.fitting.likelihood.loglik_obs` with the cached data terms)."""
         x, const = self._data_terms
         c = self.likelihood.coefs(clip(self.predict(params)), self.nuisance(params))
         return (x * c).sum(axis=0) + const
