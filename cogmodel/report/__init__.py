@@ -3,11 +3,30 @@
 ``write_report(analysis, out)`` writes report.md, its CSV twins and figures for any
 :class:`~cogmodel.fitting.Analysis`; ``write_run_tables(run, out, betas)`` writes a
 :class:`~cogmodel.model.predict.ModelRun`'s solutions.csv and predictions.csv.
+
+The names below load their module on first use (PEP 562): ``cogmodel predict`` writes its
+tables through :mod:`cogmodel.report.tables` without importing the fitting layer and
+statsmodels (2.5 s) that the report needs.
 """
 
-from cogmodel.fileio import save_figure
-from cogmodel.report.drawing import BLOCK_COLOURS, draw_scene
-from cogmodel.report.report import write_report
-from cogmodel.report.tables import write_run_tables
+from __future__ import annotations
 
-__all__ = ["BLOCK_COLOURS", "draw_scene", "save_figure", "write_report", "write_run_tables"]
+import importlib
+from typing import Any
+
+#: Where each public name of the package is defined.
+_HOME = {
+    "BLOCK_COLOURS": "cogmodel.report.drawing",
+    "draw_scene": "cogmodel.report.drawing",
+    "save_figure": "cogmodel.fileio",
+    "write_report": "cogmodel.report.report",
+    "write_run_tables": "cogmodel.report.tables",
+}
+
+__all__ = sorted(_HOME)
+
+
+def __getattr__(name: str) -> Any:
+    if name not in _HOME:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    return getattr(importlib.import_module(_HOME[name]), name)
