@@ -1,7 +1,6 @@
 """Bootstrap refits: CPU seconds for 10,000 resamples, and agreement with full ML refits.
 
     python benchmarks/bench_bootstrap.py [--samples N] [--problems N] [--reference N]
-                                         [--warm-runs K]
 
 On hand-made predictions (random solution sets, 34 problems by default) and data simulated at
 beta = 1, prints the CPU time of the vectorised grid refit for binomial and beta likelihoods,
@@ -9,21 +8,14 @@ with participant resampling and with a fitted lapse; then refits ``--reference``
 by one with the full maximum-likelihood fit (statsmodels) and prints the per-sample speed-up and
 how far the grid's beta and r are from the exact ones.
 
-The warm loop (issue 18): the choice rules' P(one) of all problems at once against problem by
-problem (the fitting calls it thousands of times), and ``--warm-runs`` K timed runs of the whole
-``cogmodel reproduce`` (10,000 samples) on a filled cache, after one untimed run that fills it
-if need be. Target: warm reproduce <= 10 s wall on 2 cores (the load average is printed: other
-work on the machine stretches wall time, CPU time much less).
+First the choice rules' P(one) of all problems at once against problem by problem (the fitting
+calls it thousands of times). The whole warm ``cogmodel reproduce`` is timed by
+``benchmarks/bench_warm.py``.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import resource
-import subprocess
-import sys
-import tempfile
 import time
 import timeit
 
@@ -82,33 +74,11 @@ def choice_speed(vp: VariantPredictions) -> None:
         )
 
 
-def warm_reproduce(runs: int) -> None:
-    """Median wall and CPU seconds of ``runs`` warm ``cogmodel reproduce`` runs."""
-    with tempfile.TemporaryDirectory(prefix="bench-reproduce-") as out:
-        cmd = [sys.executable, "-m", "cogmodel", "reproduce", "--out", out, "--no-progress"]
-        subprocess.run(cmd, check=True, capture_output=True)  # fills the cache if it is cold
-        load = os.getloadavg()[0]
-        walls, cpus = [], []
-        for _ in range(runs):
-            before = resource.getrusage(resource.RUSAGE_CHILDREN)
-            start = time.perf_counter()
-            subprocess.run(cmd, check=True, capture_output=True)
-            walls.append(time.perf_counter() - start)
-            after = resource.getrusage(resource.RUSAGE_CHILDREN)
-            cpus.append(after.ru_utime + after.ru_stime - before.ru_utime - before.ru_stime)
-    print(
-        f"warm cogmodel reproduce (10,000 samples), {runs} run(s): median "
-        f"{np.median(walls):.1f} s wall, {np.median(cpus):.1f} s CPU; load average {load:.1f} "
-        f"on {os.cpu_count()} cores   (target <= 10 s wall)"
-    )
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--samples", type=int, default=10_000)
     parser.add_argument("--problems", type=int, default=34)
     parser.add_argument("--reference", type=int, default=20)
-    parser.add_argument("--warm-runs", type=int, default=3, help="0: skip the warm reproduce")
     args = parser.parse_args()
     vp = predictions(args.problems)
     choice_speed(vp)
@@ -151,8 +121,6 @@ def main() -> None:
         f"samples, median |beta_grid / beta_ml - 1| = {np.median(rel):.3f}, "
         f"max |r_grid - r_ml| = {np.max(np.abs(boot.r - np.array(rs))):.4f}"
     )
-    if args.warm_runs:
-        warm_reproduce(args.warm_runs)
 
 
 if __name__ == "__main__":

@@ -10,7 +10,8 @@ interval is then one-sided: it starts at the bound and ends where 2 (ll_max - pl
 interval that reaches the other bound without crossing ends there (the data do not rule it out).
 
 Endpoints are found by Brent's method on pl(x) between the estimate and the bound (to 1e-5);
-pl(x) is maximised with L-BFGS-B from the fit's estimates of the other parameters. A profile
+pl(x) is maximised with L-BFGS-B from the fit's estimates of the other parameters, or, along the
+root search, from their values at the nearest x already profiled if those fit x better. A profile
 with several local optima or crossings can therefore give an interval that is too short; plot
 :func:`profile` to check.
 """
@@ -54,24 +55,48 @@ def profile_loglik(spec: FitSpec, name: str, value: float, fit: Fit | None = Non
     With ``fit``, the optimiser starts from the fit's estimates of the others (the usual warm
     start of a profile); without, from the best point of the sub-model's grid.
     """
-    sub = spec.fixing(name, value)
     if fit is None:
-        return maximum(sub)[1]
-    start = np.array([fit.params[n] for n in sub.param_names], dtype=float)
-    ones = np.ones(spec.observations.n_problems)
-    return float(sub.loglikeobs(optimise(sub, ones, start)).sum())
+        return maximum(spec.fixing(name, value))[1]
+    return _maximise_others(spec, name, value, [_others(spec, name, fit)])[0]
+
+
+def _others(spec: FitSpec, name: str, fit: Fit) -> np.ndarray:
+    """The fit's estimates of every free parameter but ``name`` (and the nuisance)."""
+    return np.array([fit.params[n] for n in spec.param_names if n != name], dtype=float)
+
+
+def _maximise_others(
+    spec: FitSpec, name: str, value: float, starts: list[np.ndarray]
+) -> tuple[float, np.ndarray]:
+    """pl(value) and where it is reached, by L-BFGS-B from the best of ``starts``."""
+    sub = spec.fixing(name, value)
+    start = max(starts, key=lambda s: float(sub.loglikeobs(s).sum()))
+    params = optimise(sub, np.ones(spec.observations.n_problems), start)
+    return float(sub.loglikeobs(params).sum()), params
 
 
 def profile_interval(spec: FitSpec, fit: Fit, name: str) -> tuple[float, float]:
-    """The profile-likelihood interval of free parameter ``name`` (see the module docstring)."""
+    """The profile-likelihood interval of free parameter ``name`` (see the module docstring).
+
+    Along the root search each pl(x) starts from the better of the fit's estimates and the
+    other parameters' values at the nearest x already profiled (a continuation: the optimiser
+    then needs a few steps instead of a dozen).
+    """
     lo, hi = spec.bounds[spec.param_names.index(name)]
     est = float(fit.params[name])
     ll_max = fit.loglik
     at_lower, at_upper = _near(est, lo), _near(est, hi)
     crit = CRITICAL_AT_BOUND if at_lower or at_upper else CRITICAL
+    estimates = _others(spec, name, fit)
+    seen: dict[float, tuple[float, np.ndarray]] = {}  # brentq evaluates the ends again
 
     def excess(x: float) -> float:
-        return 2.0 * (ll_max - profile_loglik(spec, name, x, fit)) - crit
+        if x not in seen:
+            near = min(seen, key=lambda y: abs(y - x)) if seen else None
+            starts = [estimates] + ([seen[near][1]] if near is not None else [])
+            pl, at = _maximise_others(spec, name, x, starts)
+            seen[x] = (2.0 * (ll_max - pl) - crit, at)
+        return seen[x][0]
 
     def end(bound: float) -> float:
         if excess(bound) <= 0.0:  # the data do not exclude the bound
