@@ -119,6 +119,19 @@ def test_quick_multiverse_end_to_end(experiment):
     again += ["--cache-dir", str(tmp / "cache"), "--samples", "100", "--no-progress"]
     assert main([*again, "--variants", "symbolic-efficient", "--jobs", "1"]) == 0
     assert (out / "report.md").exists() and (out / "specifications.csv").exists()
+    # ... and its summary says how the claims fared across the specifications
+    summary = (out / "report.md").read_text().split("## Summary", 1)[1].split("\n## ", 1)[0]
+    assert "Robustness across the open modelling choices" in summary
+    assert f"{len(mv.QUICK)} of the {len(mv.grid())} specifications" in summary
+    claim = mv.CLAIMS[0]
+    assert f"{claim.name} (`{'online' if claim.role == 2 else 'lab'}`): holds in " in summary
+    # a curve computed from other data is named stale, not reported as this data's
+    changed = tmp / "changed.csv"
+    pd.read_csv(data).iloc[:-1].to_csv(changed, index=False)  # one observation fewer
+    again[again.index(str(data))] = str(changed)
+    assert main([*again, "--variants", "symbolic-efficient", "--jobs", "1"]) == 0
+    summary = (out / "report.md").read_text().split("## Summary", 1)[1]
+    assert "computed from other problems, data or code than this report" in summary
 
 
 @pytest.mark.parametrize(

@@ -16,6 +16,7 @@ import sys
 import time
 from pathlib import Path
 
+from cogmodel import multiverse
 from cogmodel.commands import (
     ProgressBar,
     add_out_option,
@@ -161,8 +162,11 @@ def run(args: argparse.Namespace) -> int:
         participants=not args.no_participants,
         progress=not (args.no_progress or args.quiet),
     )
+    robustness = multiverse.robustness(out.path, problems, data)
     with out.replace() as staging:
-        write_report_folder(args, problem_set, problems, variants, model, analysis, staging)
+        write_report_folder(
+            args, problem_set, problems, variants, model, analysis, staging, robustness
+        )
     end = time.perf_counter()
     warnings = analysis.warnings()
     if warnings:
@@ -190,8 +194,10 @@ def write_report_folder(
     model: ModelRun,
     analysis: Analysis,
     out: Path,
+    robustness: list[str],
 ) -> None:
-    """The predictions and the report, into ``out`` (the staging folder of the report)."""
+    """The predictions and the report, into ``out`` (the staging folder of the report), with
+    the specification curve's ``robustness`` sentences in its summary."""
     write_predictions(model, analysis, out)
     write_report(
         analysis,
@@ -205,6 +211,7 @@ def write_report_folder(
         notes=run_notes(model, analysis),
         plan_figures=plan_drawings(model, analysis, problem_set),
         variants=model.variants,
+        robustness=robustness,
         extra_files={
             PREDICTIONS_CSV: "P(one hand) per problem and variant at beta = 1 and fitted betas",
             SOLUTIONS_CSV: "every solution with its costs, verdict and reason",
