@@ -41,9 +41,15 @@ linear in the joints through the waypoints and a via point above the obstacles; 
 loaded hands, the via points may first be moved so that the hands with their loads pass each
 other, one above the other or side by side (see ``_passing_options``; an option whose moved
 via points are out of reach goes without any, see ``_joint_path``); a guess whose via point
-may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``). The
-guesses of a segment share twice one guess's iterations, and only when every guess tried fails
-is the segment infeasible, with the first guess's reason. Programs are built once per
+may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``).
+
+Effort is the best over that fixed set of starts: every distinct guess is solved (each with its
+own ``max_iterations``), a feasible one is polished to the local optimum it approaches (further
+iterations while they stay feasible, until the effort changes by less than
+``polish_tolerance``: the first iterate within the tolerance is a point on the way, whose effort
+depends on the path there and so on last-bit noise), and the segment is the feasible guess of
+least effort, ties within ``scp.EFFORT_TIE`` going to the guess tried first. Only when every
+guess fails is the segment infeasible, with the first guess's reason. Programs are built once per
 structure (moving arms, held blocks, obstacles, waypoints) with cvxpy Parameters and re-solved;
 whole segments are cached by their (hashable) inputs, with their effort and work.
 

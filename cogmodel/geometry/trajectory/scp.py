@@ -27,13 +27,23 @@ from cogmodel.geometry.trajectory.program import (
 from cogmodel.geometry.trajectory.segment import ArmMotion, Segment, SegmentSpec, TrajectorySettings
 from cogmodel.scene import Pose
 
-#: Iterations the guesses of a segment share, in units of one guess's ``max_iterations``.
-_GUESS_BUDGET = 2
+#: Two feasible guesses whose efforts differ by less than this share of the lower are a tie,
+#: won by the guess tried first: a canonical rule, so that last-bit noise in two near-equal
+#: local optima does not decide which trajectory is kept (their efforts agree within it).
+EFFORT_TIE = 1e-3
 
 
 @lru_cache(maxsize=8192)
 def solve_segment(spec: SegmentSpec) -> Segment:
-    """Solve one segment (cached by content: plans sharing a prefix share its segments)."""
+    """Solve one segment (cached by content: plans sharing a prefix share its segments).
+
+    Every distinct initial guess (:func:`initial_guesses`, in its order) is solved, each with
+    its own ``max_iterations`` and, once feasible, polished to a local optimum (see
+    :func:`_polish`); the segment is the feasible one of least effort, ties (within
+    :data:`EFFORT_TIE`) to the guess tried first. So its effort is the best over a fixed set of
+    starts, each converged, and not the first guess that happened to reach the tolerance: a
+    value that does not move with last-bit differences of the linear algebra. With no feasible
+    guess, the first guess's failure is the recorded reason."""
     t0 = time.perf_counter()
     st = spec.settings
     rob = robot()
@@ -51,23 +61,87 @@ def solve_segment(spec: SegmentSpec) -> Segment:
     dofs = np.concatenate([rob.arm_dofs(am.arm) for am in spec.arms])
     prog.q0.value = np.array(spec.q_start)[dofs]
     prog.limits = (rob.lower[dofs], rob.upper[dofs])
-    # Each distinct initial guess in turn; the first guess's failure is the recorded reason.
-    # The guesses share a budget of iterations: a segment no guess can solve (most of them
-    # infeasible for good) costs at most twice what one guess may take.
-    first, guesses, budget = None, [], _GUESS_BUDGET * st.max_iterations
+    first, guesses = None, []
+    best: tuple[float, np.ndarray, int] | None = None  # effort, joints, iterations to feasible
     for Q0 in initial_guesses(spec, collisions):
         if any(np.array_equal(Q0, g) for g in guesses):
             continue
-        if budget <= 0:
-            break
         guesses.append(Q0)
-        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, collisions, min(budget, st.max_iterations))
-        budget -= it
-        if ok:
-            return _segment(spec, Q, True, "", it, time.perf_counter() - t0)
-        first = first or (reason, Q, it)
+        ok, reason, Q, it = _scp(spec, prog, Q0, dofs, collisions, st.max_iterations)
+        if not ok:
+            first = first or (reason, Q, it)
+            continue
+        Q, effort = _polish(spec, prog, Q, dofs, collisions)
+        if best is None or effort < best[0] * (1 - EFFORT_TIE):
+            best = (effort, Q, it)
+    if best is not None:
+        return _segment(spec, best[1], True, "", best[2], time.perf_counter() - t0)
     reason, Q, it = first
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
+
+
+def _effort(spec: SegmentSpec, Q: np.ndarray) -> float:
+    """The effort (J s) of the joint path ``Q`` with the blocks its hands hold."""
+    hands = {am.arm: _hand_poses(Q, am.arm) for am in spec.arms}
+    return trajectory_effort(Q, spec.settings.dt, _held(spec, hands))[0]
+
+
+def _hand_poses(Q: np.ndarray, arm: str) -> np.ndarray:
+    """(T+1, 3): the arm's planar hand pose (x, z, phi) at every step."""
+    poses = [planar_hand(*robot().hand_pose(q, arm)) for q in Q]
+    return np.array([(p.x, p.z, p.angle) for p in poses])
+
+
+def _held(spec: SegmentSpec, hands: dict[str, np.ndarray]) -> dict:
+    """Every held block with its poses (T+1, 3), carried by its hand's poses ``hands``."""
+    return {
+        block.name: (block, np.array([(p.x, p.z, p.angle) for p in poses]))
+        for am in spec.arms
+        for block, rel in am.held
+        for poses in [[compose(Pose(*hp), rel) for hp in hands[am.arm]]]
+    }
+
+
+def _polish(spec, prog, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarray, float]:
+    """Go on from a feasible iterate to the local optimum it approaches: the SCP stops at the
+    first iterate within the tolerance, a point on the way whose effort depends on the path
+    there (and so on last-bit noise). Each step solves the linearised program within a trust
+    region (the settings' at first) and is taken if the iterate stays feasible; if not (or the
+    program is infeasible), the region halves and the step is tried again, down to
+    ``_SMALLEST_REGION``. Polishing ends when a step changes the effort by less than
+    ``settings.polish_tolerance`` of itself, or after ``settings.polish_iterations`` programs.
+    Returns the last feasible iterate and its effort."""
+    st = spec.settings
+    effort = _effort(spec, Qfull)
+    region, linearised = st.trust_region, False
+    for _ in range(st.polish_iterations):
+        if not linearised:
+            _linearise(spec, prog, Iterate(spec, Qfull, collisions.obstacles), collisions)
+            linearised = True
+        qbar = Qfull[:, dofs]
+        prog.lo.value = np.maximum(prog.limits[0], qbar - region)
+        prog.hi.value = np.minimum(prog.limits[1], qbar + region)
+        feasible = False
+        if prog.solve() in ("optimal", "optimal_inaccurate"):
+            trial = Qfull.copy()
+            trial[:, dofs] = prog.solution
+            trial = _restore(spec, trial, prog.limits, dofs)
+            trial_it = Iterate(spec, trial, collisions.obstacles)
+            err, _ = end_errors(spec, trial_it.arms)
+            viol, _ = violations(spec, trial_it, collisions)
+            feasible = err < st.tolerance and viol < st.tolerance
+        if not feasible:
+            region *= _SHRINK
+            if region < _SMALLEST_REGION:
+                break
+            continue
+        trial_effort = _effort(spec, trial)
+        Qfull, linearised = trial, False
+        done = abs(trial_effort - effort) <= st.polish_tolerance * effort
+        effort = trial_effort
+        if done:
+            break
+    return Qfull, effort
 
 
 def _linearise(
@@ -272,19 +346,11 @@ def _restore(spec: SegmentSpec, Q: np.ndarray, limits, dofs: np.ndarray) -> np.n
 
 
 def _segment(spec, Q, ok, reason, iterations, seconds) -> Segment:
-    rob = robot()
-    hands = {}
-    for arm in ARMS:
-        poses = [planar_hand(*rob.hand_pose(q, arm)) for q in Q]
-        hands[arm] = np.array([(p.x, p.z, p.angle) for p in poses])
-    blocks = {}
-    for am in spec.arms:
-        for block, rel in am.held:
-            poses = [compose(Pose(*hp), rel) for hp in hands[am.arm]]
-            blocks[block.name] = np.array([(p.x, p.z, p.angle) for p in poses])
+    hands = {arm: _hand_poses(Q, arm) for arm in ARMS}
+    held = _held(spec, hands)
     Q.setflags(write=False)
     effort = work = 0.0
     if ok:
-        held = {b.name: (b, blocks[b.name]) for am in spec.arms for b, _ in am.held}
         effort, work = trajectory_effort(Q, spec.settings.dt, held)
+    blocks = {name: poses for name, (_, poses) in held.items()}
     return Segment(ok, reason, Q, hands, blocks, iterations, seconds, effort, work)

@@ -26,6 +26,10 @@ class TrajectorySettings:
     out_of_plane: float = 0.1
     max_iterations: int = 12
     trust_region: float = 0.3
+    #: A feasible iterate is polished (see ``scp._polish``) until a step changes its effort by
+    #: less than this share of itself, solving at most ``polish_iterations`` programs.
+    polish_tolerance: float = 1e-5
+    polish_iterations: int = 12
 
     @property
     def dt(self) -> float:
