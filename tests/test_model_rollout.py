@@ -12,11 +12,13 @@ import pytest
 
 from cogmodel.cache import Cache
 from cogmodel.geometry import execute
+from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import NO_PHYSICS, Body, Execution
 from cogmodel.model.predict import ModelRun, run_model
-from cogmodel.model.rollout import Rollouts, rest_of_plan_fails
+from cogmodel.model.rollout import Rollouts, assign_hands, rest_of_plan_fails
 from cogmodel.scene import Pose, ProblemSet, load_problems
 from cogmodel.symbolic import mirrored, solve
+from cogmodel.symbolic.plan import Plan
 from cogmodel.variants import FULL_EFFICIENT, SYMBOLIC_EFFICIENT, PlanSet
 
 FACT_PROBLEMS = (7, 8, 34)
@@ -109,10 +111,12 @@ def test_symbolic_variants_compute_no_geometry(
     assert run.predictions["symbolic-efficient"].solutions[0].cost
 
 
-def test_an_infeasible_hand_assignment_is_executed_mirrored():
-    """The rollout executes a plan's own hand assignment if the body can, else its mirror image,
-    and says which. (Problem 28's shortest two-hand plan: infeasible for its own assignment when
-    this was written; the assertions hold whichever assignments the geometry can execute.)"""
+def test_both_hand_assignments_are_executed_and_the_cheaper_one_is_used():
+    """The rollout executes a plan's own hand assignment and its mirror image, uses the one
+    that survives (the cheaper by more than the body's tie band if both do, else the own) and
+    reports both efforts. (Problem 28's shortest two-hand plan: infeasible for its own
+    assignment when this was written; the assertions hold whichever assignments the geometry
+    can execute.)"""
     problem = load_problems().problem(28)
     plan = min(
         (p for p in solve(problem, "efficient").plans if not p.one_hand),
@@ -120,15 +124,45 @@ def test_an_infeasible_hand_assignment_is_executed_mirrored():
     )
     own, other = execute(plan, problem), execute(mirrored(plan), problem)
     plan_set = PlanSet("efficient")
-    execution = Execution(NO_PHYSICS, Body())
-    out = Rollouts(problem, Cache(enabled=False)).outcome(plan, plan_set, execution)
+    body = Body()
+    out = Rollouts(problem, Cache(enabled=False)).outcome(plan, plan_set, Execution(body=body))
     assert out.plan == plan
-    assert out.mirrored == (not own.feasible and other.feasible)
+    own_effort, mirror_effort = out.assignment_efforts
+    assert (own_effort is not None, mirror_effort is not None) == (own.feasible, other.feasible)
+    if own.feasible:
+        assert own_effort == pytest.approx(own.effort, rel=1e-9)
+    if other.feasible:
+        assert mirror_effort == pytest.approx(other.effort, rel=1e-9)
+    cheaper = not own.feasible or other.effort < own.effort * (1 - body.hand_tie)
+    assert out.mirrored == (other.feasible and cheaper)
     assert out.survived == (own.feasible or other.feasible)
     if out.survived:
         executed = other if out.mirrored else own
         assert out.effort == pytest.approx(executed.effort, rel=1e-9)
-    strict = Execution(NO_PHYSICS, Body(mirror_if_infeasible=False))
+    strict = Execution(NO_PHYSICS, Body(choose_hands=False))
     kept = Rollouts(problem, Cache(enabled=False)).outcome(plan, plan_set, strict)
     assert not kept.mirrored and kept.survived == own.feasible
     assert kept.failure == (None if own.feasible else "geometry")
+    assert kept.assignment_efforts is None
+
+
+def test_the_hand_assignment_rule_breaks_ties_to_the_own_assignment():
+    """Within the tie band the own assignment wins (so noise in near-equal efforts decides
+    nothing); a survivor beats a failure; of two failures, the one that got past geometry."""
+    plan = Plan(0, ())
+
+    def run(effort=None, failure=None) -> PlanOutcome:
+        survived = failure is None
+        return PlanOutcome(plan, "dart", survived, (), effort, failure, failure)
+
+    tie = 0.01
+    assert not assign_hands(run(1.0), run(0.995), tie).mirrored
+    assert assign_hands(run(1.0), run(0.98), tie).mirrored
+    assert not assign_hands(run(1.0), run(1.5), tie).mirrored
+    chosen = assign_hands(run(failure="fall"), run(2.0), tie)
+    assert chosen.mirrored and chosen.survived and chosen.assignment_efforts == (None, 2.0)
+    assert not assign_hands(run(1.0), run(failure="geometry"), tie).mirrored
+    both = assign_hands(run(failure="geometry"), run(failure="fall"), tie)
+    assert both.mirrored and both.failure == "fall"
+    neither = assign_hands(run(failure="fall"), run(failure="geometry"), tie)
+    assert not neither.mirrored and neither.reason == "fall; mirrored: geometry"

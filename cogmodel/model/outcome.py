@@ -31,9 +31,11 @@ class PlanOutcome:
     reason: str | None = None
     #: Why it was discarded: "geometry" (the body cannot execute it) or "fall" (None: survived).
     failure: Failure | None = None
-    #: The body executed the plan's mirror image (hands swapped): see
-    #: ``Body.mirror_if_infeasible``.
+    #: The body executed the plan's mirror image (hands swapped): see ``Body.choose_hands``.
     mirrored: bool = False
+    #: With ``Body.choose_hands``: the efforts (J s) of the plan's own assignment and of its
+    #: mirror image, each None if that assignment did not survive; else None.
+    assignment_efforts: tuple[float | None, float | None] | None = None
     #: With a perception: P(stable) of every configuration checked, in order (up to the one
     #: that discarded the plan); None under deterministic physics.
     perceived: tuple[PerceivedStability, ...] | None = None

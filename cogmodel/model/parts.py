@@ -118,13 +118,19 @@ NO_PHYSICS = Physics(engine=None)
 
 @dataclass(frozen=True)
 class Body:
-    """The body that executes plans: the robot, its geometric solver's settings, and whether it
-    may execute a plan's mirror image.
+    """The body that executes plans: the robot, its geometric solver's settings, and how it
+    assigns the hands.
 
-    ``mirror_if_infeasible``: a plan says which hand does what only up to a mirror image (the
-    planner keeps one of each pair), and a person uses whichever assignment the body can do. So
-    when the body cannot execute the plan's own assignment, its mirror image (for a one-hand
-    plan: the other hand) is executed instead, and the outcome records ``mirrored``.
+    ``choose_hands``: a plan says which hand does what only up to a mirror image (the planner
+    keeps one of each pair), and a person uses whichever assignment suits the body. So both
+    assignments, the plan's own and its mirror image (hands swapped; for a one-hand plan, the
+    other hand), are always executed, and the outcome is the cheaper one that survives
+    (geometry and physics), recorded as ``mirrored`` when it is the mirror image: the mirror
+    image only when it survives and the own does not, or when both survive and the mirror's
+    effort is lower than the own's by more than ``hand_tie`` of it (a tie, within the band,
+    goes to the own assignment, so that near-equal efforts do not let last-bit noise of the
+    solver decide). Both efforts are reported (:attr:`PlanOutcome.assignment_efforts`).
+    False executes the plan's own assignment only.
 
     The geometric solver builds one robot per process from the default :class:`RobotSpec`, so
     other dimensions are refused here rather than silently ignored.
@@ -132,7 +138,8 @@ class Body:
 
     robot: RobotSpec = field(default_factory=RobotSpec)
     geometry: GeometrySettings = field(default_factory=GeometrySettings)
-    mirror_if_infeasible: bool = True
+    choose_hands: bool = True
+    hand_tie: float = 0.01
 
     def __post_init__(self) -> None:
         if self.robot != RobotSpec():

@@ -122,6 +122,26 @@ class Check:
 Node = tuple[Physics | None, tuple[tuple[Move, ...], ...]]
 
 
+def assign_hands(own: PlanOutcome, mirror: PlanOutcome, tie: float) -> PlanOutcome:
+    """The outcome of the hand assignment the body uses (see :class:`Body`, ``choose_hands``):
+    of the plan's own assignment (``own``) and its mirror image (``mirror``, executed as such),
+    the one that survives, the cheaper by more than ``tie`` of the own's effort if both do
+    (else the own). If neither survives, the own's failure (with the mirror's reason), unless
+    only the own failed for geometry: then the mirror's, which got further."""
+    efforts = (own.effort, mirror.effort)
+    if mirror.survived and (
+        not own.survived or mirror.effort < own.effort * (1 - tie)  # type: ignore[operator]
+    ):
+        chosen = replace(mirror, plan=own.plan, mirrored=True)
+    elif own.survived:
+        chosen = own
+    elif own.failure == "geometry" and mirror.failure != "geometry":
+        chosen = replace(mirror, plan=own.plan, mirrored=True)
+    else:
+        chosen = replace(own, reason=f"{own.reason}; mirrored: {mirror.reason}")
+    return replace(chosen, assignment_efforts=efforts)
+
+
 class Rollouts:
     """Rollouts of many plans of one problem, sharing every segment and verdict they can.
 
@@ -152,12 +172,8 @@ class Rollouts:
             w = self._worlds[fix_rule]
             out = self._run(plan, execution, w)
             body = execution.body
-            if out.failure == "geometry" and body is not None and body.mirror_if_infeasible:
-                other = self._run(mirrored(plan), execution, w)
-                if other.failure == "geometry":
-                    out = replace(out, reason=f"{out.reason}; mirrored: {other.reason}")
-                else:
-                    out = replace(other, plan=plan, mirrored=True)
+            if body is not None and body.choose_hands:
+                out = assign_hands(out, self._run(mirrored(plan), execution, w), body.hand_tie)
             self._outcomes[key] = out
         return self._outcomes[key]
 

@@ -186,7 +186,7 @@ def plan_drawings(
         problem = problem_set.problem(pid)
         j = best.problems.index(pid)
         hands = "one hand" if outcome.plan.one_hand else "two hands"
-        mirror = ", hands swapped: its own assignment is infeasible" if outcome.mirrored else ""
+        mirror = ", hands swapped: the cheaper assignment" if outcome.mirrored else ""
         caption = (
             f"Problem {pid}: cheapest plan of `{best.variant}` ({hands}, cost {cost:g}{mirror}); "
             f"{first} data {best.observed[j]:.3f}, fitted P(one hand) {best.predicted[j]:.3f}"

@@ -14,6 +14,7 @@ import numpy as np
 from cogmodel.fileio import write_rows
 from cogmodel.model.choice import VariantPredictions
 from cogmodel.model.costs import FullCost
+from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.predict import ModelRun
 
 SOLUTIONS_CSV = "solutions.csv"
@@ -35,17 +36,30 @@ SOLUTION_COLUMNS = (
     "p_stable_se",
     "reason",
     "mirrored",
+    "effort_own",
+    "effort_mirror",
     "plan",
 )
 PREDICTION_COLUMNS = ("problem", "variant", "beta", "p_one_hand", "n_one_hand", "n_two_hand")
+
+
+def assignment_efforts(o: PlanOutcome) -> dict[str, str]:
+    """The ``effort_own`` and ``effort_mirror`` cells of an outcome."""
+    efforts = o.assignment_efforts or (None, None)
+    return {
+        f"effort_{which}": "" if e is None else f"{e:.6g}"
+        for which, e in zip(("own", "mirror"), efforts, strict=True)
+    }
 
 
 def solution_rows(run: ModelRun) -> list[dict[str, object]]:
     """One row per problem x variant x solution (discarded ones included, with the reason).
 
     ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
-    ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
-    geometrically infeasible). ``p_stable`` (variants with a perception only) is the product of
+    ``mirrored`` says the body executed the plan with its hands swapped (the cheaper assignment
+    that survives: see ``Body.choose_hands``); ``effort_own`` and ``effort_mirror`` are the
+    two assignments' efforts (empty where one did not survive, or no motion was computed).
+    ``p_stable`` (variants with a perception only) is the product of
     the P(stable) of the configurations the plan went through (up to the one that discarded it),
     ``p_stable_se`` its Monte-Carlo standard error.
     """
@@ -72,6 +86,7 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
                         "p_stable_se": "" if o.p_stable_se is None else f"{o.p_stable_se:.3g}",
                         "reason": o.reason or "",
                         "mirrored": o.mirrored,
+                        **assignment_efforts(o),
                         "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
                     }
                 )
