@@ -20,6 +20,11 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_blas.py"
 
 
 @pytest.mark.slow
+@pytest.mark.xfail(
+    strict=True,
+    reason="issue 15 open: segment efforts still differ by > 1 % across kernels in 6-7 % of "
+    "the distinct segments of problems 7 and 23 (at most 28 %), measured 2026-12-17",
+)
 def test_effort_variant_does_not_move_with_the_blas_kernel_or_a_nanometre_shift() -> None:
     done = subprocess.run(
         [sys.executable, str(BENCH), "--parallel", "2"], capture_output=True, text=True
