@@ -22,8 +22,9 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_blas.py"
 @pytest.mark.slow
 @pytest.mark.xfail(
     strict=True,
-    reason="issue 15 open: segment efforts still differ by > 1 % across kernels in 6-7 % of "
-    "the distinct segments of problems 7 and 23 (at most 28 %), measured 2026-12-17",
+    reason="issue 15 open: on problems 7 and 23 plan efforts differ by > 1 % from the native "
+    "kernel's in 2-5 of 46 plans (at most 5 %) and problem 23's plan 0 changes its hand "
+    "assignment under Prescott and the 1e-9 m shift (measured 2026-12-17)",
 )
 def test_effort_variant_does_not_move_with_the_blas_kernel_or_a_nanometre_shift() -> None:
     done = subprocess.run(
