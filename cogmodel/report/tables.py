@@ -36,6 +36,8 @@ SOLUTION_COLUMNS = (
     "p_stable_se",
     "reason",
     "mirrored",
+    "effort_own",
+    "effort_mirror",
     "plan",
 )
 #: ``p_one_hand_se``: the Monte-Carlo standard error of ``p_one_hand`` for a sampled plan set
@@ -58,12 +60,23 @@ def fall_times(o: PlanOutcome) -> str:
     return " ".join(text for *_, text in sorted(times))
 
 
+def assignment_efforts(o: PlanOutcome) -> dict[str, str]:
+    """The ``effort_own`` and ``effort_mirror`` cells of an outcome."""
+    efforts = o.assignment_efforts or (None, None)
+    return {
+        f"effort_{which}": "" if e is None else f"{e:.6g}"
+        for which, e in zip(("own", "mirror"), efforts, strict=True)
+    }
+
+
 def solution_rows(run: ModelRun) -> list[dict[str, object]]:
     """One row per problem x variant x solution (discarded ones included, with the reason).
 
     ``stable`` is empty when the variant checks no physics; ``effort`` when it computes no motion;
-    ``mirrored`` says the body executed the plan with its hands swapped (its own assignment was
-    geometrically infeasible). ``p_stable`` (variants with a perception only) is the product of
+    ``mirrored`` says the body executed the plan with its hands swapped (the cheaper assignment
+    that survives: see ``Body.choose_hands``); ``effort_own`` and ``effort_mirror`` are the
+    two assignments' efforts (empty where one did not survive, or no motion was computed).
+    ``p_stable`` (variants with a perception only) is the product of
     the P(stable) of the configurations the plan went through (up to the one that discarded it),
     ``p_stable_se`` its Monte-Carlo standard error.
     """
@@ -90,6 +103,7 @@ def solution_rows(run: ModelRun) -> list[dict[str, object]]:
                         "p_stable_se": "" if o.p_stable_se is None else f"{o.p_stable_se:.3g}",
                         "reason": o.reason or "",
                         "mirrored": o.mirrored,
+                        **assignment_efforts(o),
                         "plan": " ".join(f"{s.t}:{s.move}" for s in o.plan.steps),
                     }
                 )
