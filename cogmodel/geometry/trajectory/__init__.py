@@ -49,10 +49,10 @@ iterations while they stay feasible, until the effort changes by less than
 ``polish_tolerance``: the first iterate within the tolerance is a point on the way, whose effort
 depends on the path there and so on last-bit noise), and the segment is the feasible guess of
 least effort, ties within ``scp.EFFORT_TIE`` going to the guess tried first. Only when every
-guess fails is the segment infeasible, with the first guess's reason. Programs are stated in cvxpy and
-built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity pattern
-that each iteration fills from numpy (the same data cvxpy would give Clarabel); whole segments
-are cached by their (hashable) inputs, with their effort and work.
+guess fails is the segment infeasible, with the first guess's reason. Programs are stated in
+cvxpy and built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity
+pattern that each iteration fills from numpy (the same data cvxpy would give Clarabel); whole
+segments are cached by their (hashable) inputs, with their effort and work.
 
 Modules: :mod:`.segment` (settings, inputs and result of a segment), :mod:`.program` (the QP
 template), :mod:`.arm_path` (kinematics of an iterate), :mod:`.contacts` (what touches what at
