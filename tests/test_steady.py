@@ -188,7 +188,8 @@ def test_the_lift_check_is_off_in_the_paper_variants_and_their_outcomes_are_unch
     tmp_path: Path,
 ) -> None:
     """Problems 4 and 14 under the paper's full models (and the noisy one): the solutions rows
-    as committed in reports/solutions.csv (computed before the lift check existed)."""
+    as committed in reports/solutions.csv. The verdicts and counts must be equal; efforts (and
+    the costs that add them) only within 5 %, what holds across BLAS kernels (README)."""
     names = (*PAPER_VARIANTS, "full-efficient-noisy")
     for name in names:
         assert not PRESETS[name].physics.check_lifts
@@ -200,7 +201,18 @@ def test_the_lift_check_is_off_in_the_paper_variants_and_their_outcomes_are_unch
             r for r in csv.DictReader(f) if r["problem"] in ("4", "14") and r["variant"] in names
         ]
     key = lambda r: (r["variant"], r["problem"], r["solution"])  # noqa: E731
-    assert sorted(got, key=key) == sorted(committed, key=key)
+    got, committed = sorted(got, key=key), sorted(committed, key=key)
+    assert [key(r) for r in got] == [key(r) for r in committed]
+    approximate = {"effort", "effort_own", "effort_mirror", "cost"}
+    for mine, theirs in zip(got, committed, strict=True):
+        assert mine.keys() == theirs.keys()
+        for column in mine.keys() - approximate:
+            assert mine[column] == theirs[column], (key(mine), column)
+        for column in approximate & mine.keys():
+            if theirs[column] not in ("", "inf", "nan"):
+                assert float(mine[column]) == pytest.approx(float(theirs[column]), rel=0.05)
+            else:
+                assert mine[column] == theirs[column], (key(mine), column)
 
 
 def test_lifting_b_off_y_is_checked_and_steadying_y_makes_problem_14_safer(

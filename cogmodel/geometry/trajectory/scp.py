@@ -119,8 +119,8 @@ def _polish(spec, prog, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarr
             _linearise(spec, prog, Iterate(spec, Qfull, collisions.obstacles), collisions)
             linearised = True
         qbar = Qfull[:, dofs]
-        prog.lo.value = np.maximum(prog.limits[0], qbar - region)
-        prog.hi.value = np.minimum(prog.limits[1], qbar + region)
+        prog.lo = np.maximum(prog.limits[0], qbar - region)
+        prog.hi = np.minimum(prog.limits[1], qbar + region)
         feasible = False
         if prog.solve() in ("optimal", "optimal_inaccurate"):
             trial = Qfull.copy()
