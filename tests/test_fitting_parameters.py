@@ -30,6 +30,11 @@ from cogmodel.humandata import DEFAULT_DATA, load_human_data
 from cogmodel.scene import load_problems
 from cogmodel.variants import FULL_EFFICIENT, VariantPredictions, run_model
 
+#: The tests on the paper's own predictions: a cold full-efficient prediction of all 34 problems
+#: (several minutes on 2 cores since effort is the best over every start and both hand
+#: assignments, issue 15), so they run with the slow tests.
+PAPER_PREDICTIONS = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def paper() -> tuple[VariantPredictions, dict[str, Observations]]:
@@ -38,6 +43,7 @@ def paper() -> tuple[VariantPredictions, dict[str, Observations]]:
     return preds[FULL_EFFICIENT.name], experiments(load_human_data(DEFAULT_DATA, problem_set))
 
 
+@PAPER_PREDICTIONS
 def test_fit_fall_and_beta_on_the_paper_data(paper):
     preds, exps = paper
     for obs in exps.values():
@@ -54,6 +60,7 @@ def test_fit_fall_and_beta_on_the_paper_data(paper):
         assert "fall=" in both.model and "cost.fall" in both.summary()
 
 
+@PAPER_PREDICTIONS
 def test_fixed_values_and_names_are_checked(paper):
     preds, exps = paper
     obs = exps["physical"]
@@ -67,6 +74,7 @@ def test_fixed_values_and_names_are_checked(paper):
         preds.with_values({"cost.fall": -1.0})
 
 
+@PAPER_PREDICTIONS
 def test_parameter_recovery_of_beta_and_fall(paper):
     """Simulate 2000 people per problem at beta = 1, fall = 2 on the real outcomes; recover both."""
     preds, _ = paper
@@ -91,6 +99,7 @@ def test_parameter_recovery_of_beta_and_fall(paper):
     assert np.all(np.abs(boot.beta - 1.0) < 0.5)
 
 
+@PAPER_PREDICTIONS
 def test_profile_interval_at_the_beta_bound_is_one_sided(paper):
     preds, exps = paper
     spec = make_spec(preds, exps["physical"])
