@@ -28,9 +28,9 @@ REPO = Path(__file__).resolve().parents[1]
             130,
             marks=pytest.mark.xfail(
                 strict=False,
-                reason="known, open: in two clean-clone runs of the whole default suite (2026-12-17) "
-                "predict did not stop on SIGINT (once no exit within 30 s, once exit 0); alone it "
-                "passes (5 of 5 runs): order-dependent, not yet understood",
+                reason="known, open: in two clean-clone runs of the whole default suite "
+                "(2026-12-17) predict did not stop on SIGINT (once no exit in 30 s, once exit 0); "
+                "alone it passes (5 of 5 runs): order-dependent, not yet understood",
             ),
         ),
     ],
