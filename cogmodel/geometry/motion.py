@@ -306,22 +306,12 @@ def _keyframes(
     for m in sorted(moves, key=lambda m: (m.hand in parking, m.kind in _TAKING, m.hand)):
         seed = q[rob.arm_dofs(m.hand)]
         avoid = tuple(p for a, p in palms.items() if a != m.hand)
-        if m.kind == "steady":
-            kf = steady_keyframe(
-                m.hand,
-                m,
-                scene,
-                problem,
-                seed,
-                settings.trajectory.clearance,
-                settings.trajectory.separation,
-                avoid,
-            )
-        elif m.kind == "release":
+        if m.kind == "release":
             hand = state.hand(m.hand)
             kf = let_go_keyframe(m.hand, m, shifted(hand, *_offset(hand, settings.approach)), seed)
-        elif m.kind == "grasp":
-            kf = grasp_keyframe(
+        elif m.kind in ("grasp", "steady"):  # a steady is a pinch that does not lift
+            pinch = steady_keyframe if m.kind == "steady" else grasp_keyframe
+            kf = pinch(
                 m.hand,
                 m,
                 scene,

@@ -358,17 +358,25 @@ class SumRule(ClassRule):
     """
 
     def p_classes(self, one: np.ndarray, two: np.ndarray, betas: np.ndarray) -> np.ndarray:
-        log_one = logsumexp(-betas[:, None] * one[None, :], axis=1)
-        log_two = logsumexp(-betas[:, None] * two[None, :], axis=1)
+        return self.p_weighted(one, two, None, None, betas)
+
+    def p_weighted(
+        self,
+        one: np.ndarray,
+        two: np.ndarray,
+        w_one: np.ndarray | None,
+        w_two: np.ndarray | None,
+        betas,
+    ) -> np.ndarray:
+        """(Weights None: every solution counts once, :meth:`p_classes`.)"""
+        log_one = logsumexp(-betas[:, None] * one[None, :], axis=1, b=_row(w_one))
+        log_two = logsumexp(-betas[:, None] * two[None, :], axis=1, b=_row(w_two))
         # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
         return expit(log_one - log_two)
 
-    def p_weighted(
-        self, one: np.ndarray, two: np.ndarray, w_one: np.ndarray, w_two: np.ndarray, betas
-    ) -> np.ndarray:
-        log_one = logsumexp(-betas[:, None] * one[None, :], axis=1, b=w_one[None, :])
-        log_two = logsumexp(-betas[:, None] * two[None, :], axis=1, b=w_two[None, :])
-        return expit(log_one - log_two)
+
+def _row(weights: np.ndarray | None) -> np.ndarray | None:
+    return None if weights is None else weights[None, :]
 
     def p_classes_padded(
         self,
