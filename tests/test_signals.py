@@ -19,27 +19,17 @@ import pytest
 REPO = Path(__file__).resolve().parents[1]
 
 
-@pytest.mark.parametrize(
-    ("signum", "code"),
-    [
-        (signal.SIGTERM, 143),
-        pytest.param(
-            signal.SIGINT,
-            130,
-            marks=pytest.mark.xfail(
-                strict=False,
-                reason="known, open: in two clean-clone runs of the whole default suite "
-                "(2026-12-17) predict did not stop on SIGINT (once no exit in 30 s, once exit 0); "
-                "alone it passes (5 of 5 runs): order-dependent, not yet understood",
-            ),
-        ),
-    ],
-)
+@pytest.mark.parametrize(("signum", "code"), [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
 def test_a_signal_leaves_no_process_behind(tmp_path: Path, signum: int, code: int) -> None:
     cmd = [sys.executable, "-m", "cogmodel", "predict", "--variants", "full"]
     cmd += ["--problem", "30", "--problem", "31", "--jobs", "2", "--quiet"]
     cmd += ["--cache-dir", str(tmp_path / "cache"), "--out", str(tmp_path / "out")]
-    run = subprocess.Popen(cmd, cwd=REPO, stderr=subprocess.PIPE, text=True)
+    # A shell without job control starts background commands with SIGINT ignored, and a child
+    # inherits that (Python then installs no KeyboardInterrupt handler): the test suite run in
+    # the background, as CI may, would test an interrupt the user has asked to ignore.
+    run = subprocess.Popen(
+        cmd, cwd=REPO, stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint
+    )
     parent = psutil.Process(run.pid)
     deadline = time.monotonic() + 120
     workers: list[psutil.Process] = []
@@ -59,6 +49,10 @@ def test_a_signal_leaves_no_process_behind(tmp_path: Path, signum: int, code: in
         p.kill()
     assert not alive, [" ".join(p.cmdline())[:80] for p in alive]
     assert not (tmp_path / "out").exists()
+
+
+def _default_sigint() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def _running(p: psutil.Process) -> bool:
