@@ -346,8 +346,7 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
     """``Program.solve`` builds the canonical data itself, hands it reduced to Clarabel and
     reads the joints back: the data are exactly cvxpy's for the program's cvxpy model (every
     entry, row and column, so the same solve), and the joints and optimum those of cvxpy's
-    ``Problem.solve``, for a feasible hard program and for an elastic one (problem 17's tower
-    swap needs both)."""
+    ``Problem.solve`` (problem 17's tower swap, whose first guess violates collision rows)."""
     import cvxpy as cp
 
     from cogmodel.geometry import qp, trajectory
@@ -358,13 +357,13 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
     first = [g("B", "handL"), g("Y", "handR")]
     plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
     trajectory.solve_segment.cache_clear()
-    checked = set()
+    checked = []
     solve = program.Program.solve
 
-    def checking(self, elastic: bool = False) -> str:
-        status = solve(self, elastic)
-        model, x = self.model(elastic)
-        ours, ref = self.data(elastic), qp.problem_data(model, x)
+    def checking(self) -> str:
+        status = solve(self)
+        model, x = self.model()
+        ours, ref = self.data(), qp.problem_data(model, x)
         assert (ours.zero, ours.nonneg, ours.read, ours.offset) == (
             ref.zero,
             ref.nonneg,
@@ -379,21 +378,21 @@ def test_programs_solved_through_clarabel_match_cvxpys_own_solve(monkeypatch):
             assert np.array_equal(a.indptr, b.indptr) and np.array_equal(a.indices, b.indices)
             assert np.array_equal(a.data, b.data)
         assert qp.solve_data(ref).objective == self.objective or status != "optimal"
-        if status == "optimal" and elastic not in checked:
+        if status == "optimal" and len(checked) < 2:
             settings = {**qp.CLARABEL_SETTINGS, "input_sparse_dropzeros": True}
             model.solve(solver=cp.CLARABEL, **settings)
             assert model.status == "optimal"
-            # Equal within the solver's 1e-6 gap: the reduced program's interior-point path
+            # Equal within the solver's tolerance: the reduced program's interior-point path
             # differs, and a flat optimum leaves the joints free by up to ~1e-4 rad (well
             # below the SCP's 1 mm); a misread column would be off by tenths of a radian.
             assert np.allclose(x.value.reshape(self.solution.shape), self.solution, atol=1e-3)
             assert math.isclose(model.value, self.objective, rel_tol=1e-5, abs_tol=1e-8)
-            checked.add(elastic)
+            checked.append(model.value)
         return status
 
     monkeypatch.setattr(program.Program, "solve", checking)
     assert execute(plan, problem).feasible
-    assert checked == {False, True}
+    assert len(checked) == 2
 
 
 def _reducible(data):
@@ -507,12 +506,11 @@ def test_a_passing_option_out_of_reach_leaves_no_via_point_as_planned(monkeypatc
 
 
 def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
-    """Problem 17's tower swap: the first linearised program is infeasible (the guess puts the
-    right palm through B), so the elastic program takes over; the motion found keeps both palms
-    and wrists out of the block the other hand carries."""
+    """Problem 17's tower swap: the guess puts the right palm through B (the elastic program
+    prices those rows); the motion found keeps both palms and wrists out of the block the other
+    hand carries."""
     from cogmodel.geometry import motion, trajectory
     from cogmodel.geometry.collision import point_clearances
-    from cogmodel.geometry.trajectory import program
     from cogmodel.geometry.trajectory.arm_path import ArmPath, probe_offsets
     from cogmodel.scene import load_problems
 
@@ -520,21 +518,14 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
     first = [g("B", "handL"), g("Y", "handR")]
     plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
     trajectory.solve_segment.cache_clear()
-    segments, forms = [], []
-    solve = program.Program.solve
-
-    def recording_solve(self, elastic: bool = False) -> str:
-        forms.append(elastic)
-        return solve(self, elastic)
+    segments = []
 
     def recording(spec):
         segments.append((spec, trajectory.solve_segment(spec)))
         return segments[-1][1]
 
-    monkeypatch.setattr(program.Program, "solve", recording_solve)
     monkeypatch.setattr(motion, "solve_segment", recording)
     assert execute(plan, problem).feasible
-    assert any(forms)
     spec, seg = next((sp, sg) for sp, sg in segments if all(am.held for am in sp.arms))
     paths = [ArmPath(am, np.array(seg.q)) for am in spec.arms]
     radii = np.array([radius for _, radius in probe_offsets()])
@@ -637,3 +628,36 @@ def test_fingertips_stay_above_the_table():
     rob = robot()
     tips = [rob.hand_pose(q, arm)[0][2] for q in motion.trajectory for arm in ARMS]
     assert min(tips) > -1e-3
+
+
+def _rectangle(x: float, z: float, w: float = 0.10, h: float = 0.05) -> np.ndarray:
+    """Counter-clockwise corners of an upright w x h rectangle with its lower left at (x, z)."""
+    return np.array([[x, z], [x + w, z], [x + w, z + h], [x, z + h]])
+
+
+def test_a_tie_between_separating_axes_is_broken_the_same_way_under_last_bit_noise():
+    """A block as far beyond another's side as above its top: the gaps along x and z are equal
+    in exact arithmetic, so which axis wins must not depend on 1e-13 m of noise (it picked
+    another collision row, and so another local optimum, under another BLAS kernel)."""
+    from cogmodel.geometry.collision import first_max, polygon_clearances
+
+    obstacle = _rectangle(0.0, 0.0)
+    found = set()
+    for dx, dz in ((0.0, 0.0), (1e-13, -1e-13), (-1e-13, 1e-13), (3e-14, 0.0), (0.0, 3e-14)):
+        gap, normal = polygon_clearances(_rectangle(0.12 + dx, 0.07 + dz), obstacle)
+        assert math.isclose(gap, 0.02, abs_tol=1e-12)
+        found.add(tuple(np.round(normal, 12)))
+    assert len(found) == 1, found
+    # Beyond the tie, the larger gap wins as before.
+    _, normal = polygon_clearances(_rectangle(0.12, 0.07 + 1e-6), obstacle)
+    assert np.allclose(normal, [0.0, 1.0])
+    assert first_max(np.array([0.3, 0.3 + 1e-15, 0.1])) == 0
+    assert first_max(np.array([0.3 - 1e-15, 0.3, 0.1])) == 0
+    assert first_max(np.array([0.3, 0.3 + 1e-6, 0.1])) == 1
+
+
+def test_obstacles_at_the_same_distance_are_ordered_by_index_under_last_bit_noise():
+    from cogmodel.geometry.collision import nearest_first
+
+    gaps = np.array([[0.03 + 1e-15, 0.03, 0.01], [0.03, 0.03 + 1e-15, np.inf]])
+    assert nearest_first(gaps).tolist() == [[2, 0, 1], [0, 1, 2]]

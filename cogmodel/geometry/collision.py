@@ -29,6 +29,23 @@ class Obstacle:
 
 TABLE_OBSTACLE = Obstacle("table", None)
 
+#: Candidates within this (m) of the best are a tie, won by the first: a canonical rule, so that
+#: values equal in exact arithmetic (a face's two corners along its normal, a block as far
+#: beyond another's side as above its top) do not pick a different row by last-bit noise.
+TIE = 1e-9
+
+
+def first_max(values: np.ndarray) -> np.ndarray:
+    """Index (along the last axis) of the first value within :data:`TIE` of the largest."""
+    return np.argmax(values >= values.max(axis=-1, keepdims=True) - TIE, axis=-1)
+
+
+def nearest_first(gaps: np.ndarray) -> np.ndarray:
+    """Indices sorting ``gaps`` (along the last axis) ascending, gaps that round to the same
+    multiple of :data:`TIE` in index order (see :func:`first_max`). Rounding, not flooring:
+    the scenes' round distances (3 cm) sit at a grid point, not at a rounding boundary."""
+    return np.argsort(np.round(gaps / TIE), axis=-1, kind="stable")
+
 
 def point_clearance(p: np.ndarray, radius: float, obstacle: Obstacle) -> tuple[float, np.ndarray]:
     """Signed clearance of a sphere from an obstacle (< 0: overlap) and the separating normal."""
@@ -58,7 +75,7 @@ def point_clearances(
     outside = np.linalg.norm(out, axis=-1)
     is_out = outside > 0
     ln = sign * out / np.where(is_out, outside, 1.0)[..., None]
-    k = np.argmax(q, axis=-1)
+    k = first_max(q)
     inside_dir = np.where(np.arange(2) == k[..., None], sign, 0.0)
     ln = np.where(is_out[..., None], ln, inside_dir)
     dist = np.where(is_out, outside, q.max(axis=-1))
@@ -100,7 +117,7 @@ def polygon_clearances(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.nda
     forward = pa.min(axis=-2) - pb.max(axis=-2)  # A beyond B along +axis
     backward = pb.min(axis=-2) - pa.max(axis=-2)  # A beyond B along -axis
     both = np.concatenate([forward, backward], axis=-1)  # (..., 8)
-    k = np.argmax(both, axis=-1)
+    k = first_max(both)
     gaps = np.take_along_axis(both, k[..., None], axis=-1)[..., 0]
     sign = np.where(k < 4, 1.0, -1.0)
     normals = np.take_along_axis(axes, (k % 4)[..., None, None], axis=-2)[..., 0, :]

@@ -30,16 +30,16 @@ from scipy import sparse
 if TYPE_CHECKING:
     import cvxpy as cp
 
-#: Clarabel stops at a micrometre / 1e-6 duality gap: SCP iterates only need to be accurate well
-#: below its 1 mm tolerance, and the default 1e-8 costs two more interior-point iterations.
-#: Iterative refinement of each KKT solve is off: it cost a quarter of Clarabel's time, and on
-#: problem 30's programs it changed no status and no optimum in its first five digits; over
-#: all 623 plans the same 566 survive without it and the same 22 are dropped by geometry.
+#: Clarabel converges to a 1e-9 duality gap and feasibility, with iterative refinement of its
+#: KKT solves (its default): the SCP's accept/reject decisions and the polishing's stationary
+#: point should not depend on how accurately a program happened to be solved. (On problem 7
+#: the looser 1e-6 without refinement also kept every segment's effort within 1.2e-7 across
+#: BLAS kernels once collision rows broke ties canonically, see ``collision.TIE``; the tighter
+#: programs cost no more CPU, since they save SCP iterations: 743 programs instead of 865.)
 CLARABEL_SETTINGS = {
-    "tol_gap_abs": 1e-6,
-    "tol_gap_rel": 1e-6,
-    "tol_feas": 1e-6,
-    "iterative_refinement_enable": False,
+    "tol_gap_abs": 1e-9,
+    "tol_gap_rel": 1e-9,
+    "tol_feas": 1e-9,
 }
 
 

@@ -22,14 +22,17 @@ iteration solves a quadratic program around the previous trajectory:
   that would end inside the other hand's block (the keyframes conflict) makes the segment
   infeasible at once.
 
-While the linearised program is feasible, each iteration takes its solution. When it is not
-(typically a guess that takes one hand through the other hand's load), the guess goes on with
-the program's elastic form: every collision row may be violated at an exact L1 price, and a
-loaded hand's tilt beyond half the allowed one too, under a trust region that a merit function
-(the elastic objective at the true kinematics) controls, as in TrajOpt: a step that achieves
-less than a tenth of its predicted decrease is not taken and the region halves; one that
-achieves three quarters of it widens the region. A guess whose worst error (a violation or the
-end-effector's) stalls, falling by less than a fifth in two steps taken, is left for the next.
+Each iteration solves the program's elastic form: every collision row may be violated at an
+exact L1 price, and a loaded hand's tilt beyond half the allowed one too, under a trust region
+that a merit function (the elastic objective at the true kinematics) controls, as in TrajOpt: a
+step that achieves less than a tenth of its predicted decrease is not taken and the region
+halves; one that achieves three quarters of it widens the region. Where the hard program is
+feasible the elastic one has the same optimum, so a guess that needs no violation never pays
+for one; and no step hinges on the solver's verdict on a barely (in)feasible hard program. A
+guess whose worst error (a violation or the end-effector's) stalls, falling by less than a
+fifth in two steps taken, is left for the next. Collision rows that tie in exact arithmetic
+(a face's two corners along its normal, two separating axes) are broken canonically
+(``collision.TIE``), so that last-bit noise does not pick another linearisation.
 
 Each QP solution gets a second-order correction (``scp._restore``): Gauss-Newton steps put
 the waypoints and the end back on their targets, spread over the path with least squared
@@ -44,10 +47,10 @@ via points are out of reach goes without any, see ``_joint_path``); a guess whos
 may lie on an IK branch a little farther away is tried too (see ``_VIA_DEVIATIONS``).
 
 Effort is the best over that fixed set of starts: every distinct guess is solved (each with its
-own ``max_iterations``), a feasible one is polished to the local optimum it approaches (further
-iterations while they stay feasible, until the effort changes by less than
-``polish_tolerance``: the first iterate within the tolerance is a point on the way, whose effort
-depends on the path there and so on last-bit noise), and the segment is the feasible guess of
+own ``max_iterations``), a feasible one is polished to the stationary point it approaches (the
+same trust-region descent on the merit, steps kept feasible, until the predicted decrease is
+below ``polish_tolerance`` of the merit: the first iterate within the tolerance is a point on
+the way, whose effort depends on the path there), and the segment is the feasible guess of
 least effort, ties within ``scp.EFFORT_TIE`` going to the guess tried first. Only when every
 guess fails is the segment infeasible, with the first guess's reason. Programs are stated in
 cvxpy and built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from cogmodel.geometry.collision import first_max, nearest_first
 from cogmodel.geometry.trajectory.arm_path import Iterate, probe_offsets, skew
 from cogmodel.geometry.trajectory.contacts import CollisionSet
 from cogmodel.geometry.trajectory.segment import SegmentSpec, TrajectorySettings
@@ -111,7 +112,7 @@ def _probe_rows(out: _Rows, st: TrajectorySettings, it: Iterate, a: int) -> None
         if len(it.rects):
             gaps = it.probe_gaps[a][ts, i]
             normals = it.probe_normals[a][ts, i]
-            order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+            order = nearest_first(gaps)[:, :_NEAREST]
             for slot in range(order.shape[1]):
                 ob = order[:, slot]
                 gap = gaps[np.arange(nt), ob]
@@ -141,7 +142,7 @@ def _held_rows(
     corners, cj = path.corners[b][ts], path.corner_j[b][ts]
     gaps = np.where(skip[:, :m], np.inf, it.held_gaps[a][b][ts])
     normals = it.held_normals[a][b][ts]
-    order = np.argsort(gaps, axis=1, kind="stable")[:, :_NEAREST]
+    order = nearest_first(gaps)[:, :_NEAREST]
     for slot in range(order.shape[1]):
         ob = order[:, slot]
         gap = gaps[np.arange(nt), ob]
@@ -177,7 +178,7 @@ def _pair_rows(out: _Rows, st: TrajectorySettings, it: Iterate, pairs: dict) -> 
         gap, nrm = gap[ts], nrm[ts]
         active = (gap < _ACTIVATION) & ~_exempt_near_touch(touch, ts, st)
         cb, jb = p1.corners[b1][ts], p1.corner_j[b1][ts]
-        star = np.argmax(np.einsum("tcj,tj->tc", cb, nrm), axis=1)
+        star = first_max(np.einsum("tcj,tj->tc", cb, nrm))
         cb_star = cb[np.arange(nt), star]
         nb = np.einsum("tj,tjc->tc", nrm, jb[np.arange(nt), star])
         ca, ja = p0.corners[b0][ts], p0.corner_j[b0][ts]

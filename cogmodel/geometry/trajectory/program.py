@@ -1,5 +1,5 @@
-"""The quadratic program of one SCP iteration, stated in cvxpy and built from numpy into a
-sparsity pattern fixed per structure (built once and re-solved), and its elastic form."""
+"""The quadratic program of one SCP iteration (in its elastic form), stated in cvxpy and built
+from numpy into a sparsity pattern fixed per structure (built once and re-solved)."""
 
 from __future__ import annotations
 
@@ -87,11 +87,11 @@ class Program:
         self.p = np.zeros((T - 1) * self.m)
         self.smoothness = smoothness(T, n)
         self.vstep = np.ones((T, 1)) @ max_steps(n_arms, settings).reshape(1, n)
-        self._layout = {elastic: _Layout(self, elastic) for elastic in (False, True)}
+        self._layout = _Layout(self)
 
-    def model(self, elastic: bool = False) -> tuple[cp.Problem, cp.Variable]:
-        """The program (or its elastic form) in cvxpy at the current values, and its joints
-        (cvxpy imported here: the solving processes do not need it)."""
+    def model(self) -> tuple[cp.Problem, cp.Variable]:
+        """The program in cvxpy at the current values, and its joints (cvxpy imported here: the
+        solving processes do not need it)."""
         import cvxpy as cp
 
         T, k, n, m, rows = self.T, self.k, self.n, self.m, self.rows
@@ -117,8 +117,6 @@ class Program:
         planar = cp.sum(cp.multiply(self.P, _repeat_rows(T - 1, m) @ inner), axis=1)
         cons.append(residual == planar - self.p)
         clearance = cp.sum(cp.multiply(self.G, _repeat_rows(T - 1, rows) @ inner), axis=1)
-        if not elastic:
-            return cp.Problem(cp.Minimize(objective), [*cons, clearance >= self.h]), x
         # The elastic form: every collision row may be violated at an exact L1 price, so that
         # an iterate whose linearisation has no collision-free step within the trust region
         # still moves to the least-violating one (SNOPT's elastic mode). Its planarity
@@ -139,16 +137,16 @@ class Program:
         )
         return problem, x
 
-    def data(self, elastic: bool = False) -> qp.Data:
+    def data(self) -> qp.Data:
         """The canonical data of :meth:`model` at the current values, as cvxpy gives it to
         Clarabel (``Ax + s = b``, equalities first), built from the arrays."""
-        return self._layout[elastic].data(self)
+        return self._layout.data(self)
 
-    def solve(self, elastic: bool = False) -> str:
+    def solve(self) -> str:
         """Solve at the current values (see :mod:`cogmodel.geometry.qp`): the status
         ("optimal", "infeasible", ...), with the joints (T+1, n) left in ``solution`` and the
         optimum in ``objective``."""
-        out = qp.solve_data(self.data(elastic))
+        out = qp.solve_data(self.data())
         self.solution = None if out.value is None else out.value.reshape(self.T + 1, self.n)
         self.objective = out.objective
         return out.status
@@ -159,13 +157,13 @@ class _Layout:
 
     Rows and columns in cvxpy's order: the variables (joints x, planarity residuals, then the
     elastic slacks and tilts); the equalities (start, then per arm its end, depart and arrive
-    rows, then the residuals' definitions), then the inequalities (in the elastic form first the
-    slacks' and tilts' signs), each block of a matrix-shaped constraint column-major. The
+    rows, then the residuals' definitions), then the inequalities (first the slacks' and tilts'
+    signs), each block of a matrix-shaped constraint column-major. The
     entries of A are listed block by block (:meth:`data` gives their values in that order)
     and put into compressed-column order by one fixed permutation.
     """
 
-    def __init__(self, prog: Program, elastic: bool) -> None:
+    def __init__(self, prog: Program) -> None:
         T, k, n, m, rows = prog.T, prog.k, prog.n, prog.m, prog.rows
         R = T - 1
         N = (T + 1) * n
@@ -173,7 +171,7 @@ class _Layout:
         slack = N + R * m + np.arange(R * rows)
         tilt = N + R * m + R * rows + np.arange(R * m)
         self.n_x = N
-        self.n_vars = N + R * m + (R * (rows + m) if elastic else 0)
+        self.n_vars = N + R * m + R * (rows + m)
         entries: list[tuple[np.ndarray, np.ndarray]] = []  # (row, column) per block
         row = 0
 
@@ -201,11 +199,10 @@ class _Layout:
         block(r, x_of(r // m + 1, c))
         row += R * m
         self.zero = row
-        if elastic:
-            block(np.arange(R * rows), slack)
-            row += R * rows
-            block(np.arange(R * m), tilt)
-            row += R * m
+        block(np.arange(R * rows), slack)
+        row += R * rows
+        block(np.arange(R * m), tilt)
+        row += R * m
         # Inequalities: limits (column-major over (step, joint)), velocities, clearances.
         t, j = np.arange((T + 1) * n) % (T + 1), np.arange((T + 1) * n) // (T + 1)
         for _ in range(2):
@@ -218,15 +215,12 @@ class _Layout:
             row += T * n
         r, c = np.divmod(np.arange(R * rows * n), n)
         block(r, x_of(r // max(rows, 1) + 1, c))
-        if elastic:
-            block(np.arange(R * rows), slack)
-            row += R * rows
-            for _ in range(2):
-                block(np.arange(R * m), res)
-                block(np.arange(R * m), tilt)
-                row += R * m
-        else:
-            row += R * rows
+        block(np.arange(R * rows), slack)
+        row += R * rows
+        for _ in range(2):
+            block(np.arange(R * m), res)
+            block(np.arange(R * m), tilt)
+            row += R * m
         self.nonneg = row - self.zero
         self.m_rows = row
         r = np.concatenate([e[0] for e in entries])
@@ -234,15 +228,12 @@ class _Layout:
         self.order = np.lexsort((r, c))  # compressed-column order
         self.indices = r[self.order]
         self.indptr = np.concatenate([[0], np.cumsum(np.bincount(c, minlength=self.n_vars))])
-        self.elastic = elastic
         # 1/2 x'Px: the smoothness form and the squared residuals; the slacks are linear.
         blocks = [2.0 * prog.smoothness, sparse.identity(R * m) * (2.0 * PLANAR_WEIGHT)]
-        if elastic:
-            blocks.append(sparse.csc_matrix((R * (rows + m),) * 2))
+        blocks.append(sparse.csc_matrix((R * (rows + m),) * 2))
         self.P = sparse.block_diag(blocks, format="csc")
         self.c = np.zeros(self.n_vars)
-        if elastic:
-            self.c[N + R * m :] = ELASTIC_PRICE
+        self.c[N + R * m :] = ELASTIC_PRICE
 
     def data(self, prog: Program) -> qp.Data:
         T, n, m, rows = prog.T, prog.n, prog.m, prog.rows
@@ -260,9 +251,8 @@ class _Layout:
                     b.append(c)
         vals += [np.ones(R * m), -prog.P.ravel()]
         b.append(-prog.p)
-        if self.elastic:
-            vals.append(-np.ones(R * (rows + m)))
-            b.append(np.zeros(R * (rows + m)))
+        vals.append(-np.ones(R * (rows + m)))
+        b.append(np.zeros(R * (rows + m)))
         size = (T + 1) * n
         vals += [-np.ones(size), np.ones(size)]
         b += [-prog.lo.ravel(order="F"), prog.hi.ravel(order="F")]
@@ -270,13 +260,10 @@ class _Layout:
         vals += [np.ones(T * n), -np.ones(T * n), -np.ones(T * n), np.ones(T * n)]
         b += [vs, vs]
         vals.append(-prog.G.ravel())
-        if self.elastic:
-            free = np.full(R * m, TILT_FREE * prog.out_of_plane)
-            vals += [-np.ones(R * rows), np.ones(R * m), -np.ones(R * m)]
-            vals += [-np.ones(R * m), -np.ones(R * m)]
-            b += [-prog.h, free, free]
-        else:
-            b.append(-prog.h)
+        free = np.full(R * m, TILT_FREE * prog.out_of_plane)
+        vals += [-np.ones(R * rows), np.ones(R * m), -np.ones(R * m)]
+        vals += [-np.ones(R * m), -np.ones(R * m)]
+        b += [-prog.h, free, free]
         A = sparse.csc_matrix(
             (np.concatenate(vals)[self.order], self.indices, self.indptr),
             shape=(self.m_rows, self.n_vars),

@@ -105,43 +105,46 @@ def _held(spec: SegmentSpec, hands: dict[str, np.ndarray]) -> dict:
 def _polish(spec, prog, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarray, float]:
     """Go on from a feasible iterate to the local optimum it approaches: the SCP stops at the
     first iterate within the tolerance, a point on the way whose effort depends on the path
-    there (and so on last-bit noise). Each step solves the linearised program within a trust
-    region (the settings' at first) and is taken if the iterate stays feasible; if not (or the
-    program is infeasible), the region halves and the step is tried again, down to
-    ``_SMALLEST_REGION``. Polishing ends when a step changes the effort by less than
-    ``settings.polish_tolerance`` of itself, or after ``settings.polish_iterations`` programs.
-    Returns the last feasible iterate and its effort."""
+    there (and so on last-bit noise). Polishing is a trust-region descent on the merit (the
+    elastic objective at the true kinematics, an exact penalty), as in the elastic phase of
+    :func:`_scp`: a step is taken only if it stays feasible and achieves ``_ACCEPT`` of the
+    decrease its program predicted. It ends at a stationary point, when the predicted decrease
+    is below ``settings.polish_tolerance`` of the merit, or when the region falls below
+    ``_SMALLEST_REGION`` or after ``settings.polish_iterations`` programs (both are reported
+    by the benchmark that checks reproducibility, not silently). Returns the last feasible
+    iterate and its effort."""
     st = spec.settings
-    effort = _effort(spec, Qfull)
-    region, linearised = st.trust_region, False
+    rows = _linearise(spec, prog, Iterate(spec, Qfull, collisions.obstacles), collisions)
+    merit, region = _merit(prog, Qfull[:, dofs], rows), st.trust_region
     for _ in range(st.polish_iterations):
-        if not linearised:
-            _linearise(spec, prog, Iterate(spec, Qfull, collisions.obstacles), collisions)
-            linearised = True
         qbar = Qfull[:, dofs]
         prog.lo = np.maximum(prog.limits[0], qbar - region)
         prog.hi = np.minimum(prog.limits[1], qbar + region)
-        feasible = False
+        taken = False
         if prog.solve() in ("optimal", "optimal_inaccurate"):
+            predicted = merit - prog.objective
+            if predicted <= st.polish_tolerance * merit:
+                break
             trial = Qfull.copy()
             trial[:, dofs] = prog.solution
             trial = _restore(spec, trial, prog.limits, dofs)
             trial_it = Iterate(spec, trial, collisions.obstacles)
             err, _ = end_errors(spec, trial_it.arms)
             viol, _ = violations(spec, trial_it, collisions)
-            feasible = err < st.tolerance and viol < st.tolerance
-        if not feasible:
+            if err < st.tolerance and viol < st.tolerance:
+                trial_rows = assemble(spec, trial_it, collisions, prog.rows)
+                trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+                taken = merit - trial_merit >= _ACCEPT * predicted
+        if not taken:
             region *= _SHRINK
             if region < _SMALLEST_REGION:
                 break
             continue
-        trial_effort = _effort(spec, trial)
-        Qfull, linearised = trial, False
-        done = abs(trial_effort - effort) <= st.polish_tolerance * effort
-        effort = trial_effort
-        if done:
-            break
-    return Qfull, effort
+        if merit - trial_merit > _EXPAND * predicted:
+            region = min(region * _GROW, st.trust_region)
+        Qfull, merit = trial, trial_merit
+        _linearise(spec, prog, trial_it, collisions, trial_rows)
+    return Qfull, _effort(spec, Qfull)
 
 
 def _linearise(
@@ -204,31 +207,25 @@ _WIDENINGS, _WIDEN = 2, 3
 def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int):
     """Sequential convex programming from the guess ``Qfull``: (ok, reason, Q, iterations).
 
-    While the linearised program is feasible, each iteration takes its solution. Once it is
-    not (a guess or an iterate whose linearisation has no collision-free step), the segment
-    goes on with the elastic program under a trust region controlled by the merit (TrajOpt's
-    scheme): a step that fails to decrease the true merit is not taken."""
+    Every iteration solves the elastic program under a trust region controlled by the merit
+    (TrajOpt's scheme): a step that fails to decrease the true merit is not taken. The elastic
+    program is feasible wherever the hard one is, with the same optimum (its price is exact),
+    so no step depends on where the solver draws the line between a barely feasible and a
+    barely infeasible hard program (which moved with the BLAS kernel)."""
     st = spec.settings
     reason = "not converged"
     it = Iterate(spec, Qfull, collisions.obstacles)
     rows = _linearise(spec, prog, it, collisions)
-    elastic, merit, region = False, 0.0, st.trust_region
-    history: list[float] = []  # worst errors after the elastic steps taken
+    merit, region = _merit(prog, Qfull[:, dofs], rows), st.trust_region
+    history: list[float] = []  # worst errors after the steps taken
     for iteration in range(1, max_iterations + 1):
         qbar = Qfull[:, dofs]
-        status = "infeasible"
-        if not elastic:
-            prog.lo = np.maximum(prog.limits[0], qbar - region)
-            prog.hi = np.minimum(prog.limits[1], qbar + region)
-            status = prog.solve()
-            if status not in ("optimal", "optimal_inaccurate"):
-                elastic, merit, region = True, _merit(prog, qbar, rows), region * _SHRINK
         # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
         # the velocity limits) may need a wider trust region: widened up to twice.
-        for widen in range(_WIDENINGS + 1 if elastic else 0):
+        for widen in range(_WIDENINGS + 1):
             prog.lo = np.maximum(prog.limits[0], qbar - region * _WIDEN**widen)
             prog.hi = np.minimum(prog.limits[1], qbar + region * _WIDEN**widen)
-            status = prog.solve(elastic=True)
+            status = prog.solve()
             if status in ("optimal", "optimal_inaccurate"):
                 break
         if status not in ("optimal", "optimal_inaccurate"):
@@ -238,20 +235,18 @@ def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int)
         trial[:, dofs] = prog.solution
         trial = _restore(spec, trial, prog.limits, dofs)
         trial_it = Iterate(spec, trial, collisions.obstacles)
-        trial_rows = None
-        if elastic:
-            predicted = merit - prog.objective
-            trial_rows = assemble(spec, trial_it, collisions, prog.rows)
-            trial_merit = _merit(prog, trial[:, dofs], trial_rows)
-            if merit - trial_merit < _ACCEPT * predicted:
-                region *= _SHRINK
-                reason = f"not converged: no step decreases the merit after {iteration} iterations"
-                if region < _SMALLEST_REGION:
-                    break
-                continue
-            if merit - trial_merit > _EXPAND * predicted:
-                region = min(region * _GROW, st.trust_region)
-            merit = trial_merit
+        predicted = merit - prog.objective
+        trial_rows = assemble(spec, trial_it, collisions, prog.rows)
+        trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+        if merit - trial_merit < _ACCEPT * predicted:
+            region *= _SHRINK
+            reason = f"not converged: no step decreases the merit after {iteration} iterations"
+            if region < _SMALLEST_REGION:
+                break
+            continue
+        if merit - trial_merit > _EXPAND * predicted:
+            region = min(region * _GROW, st.trust_region)
+        merit = trial_merit
         Qfull, it = trial, trial_it
         err, _ = end_errors(spec, it.arms)
         viol, what = violations(spec, it, collisions)
@@ -260,16 +255,15 @@ def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int)
         reason = f"not converged after {iteration} iterations: " + (
             f"end-effector error {err * 1000:.1f} mm" if err >= st.tolerance else what
         )
-        if elastic:
-            # A guess stuck in a local minimum (a palm held inside a block, say) is left for
-            # the next one: its worst error (a violation or the end-effector's) fell by less
-            # than a fifth in _STALL steps.
-            worst = max(err, viol)
-            history.append(worst)
-            if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
-                reason += f" (stalled after {iteration} iterations)"
-                break
-        rows = _linearise(spec, prog, it, collisions, trial_rows)
+        # A guess stuck in a local minimum (a palm held inside a block, say) is left for the
+        # next one: its worst error (a violation or the end-effector's) fell by less than a
+        # fifth in _STALL steps.
+        worst = max(err, viol)
+        history.append(worst)
+        if len(history) > _STALL and worst > _STALL_RATIO * history[-1 - _STALL]:
+            reason += f" (stalled after {iteration} iterations)"
+            break
+        _linearise(spec, prog, it, collisions, trial_rows)
     return False, reason, Qfull, iteration
 
 

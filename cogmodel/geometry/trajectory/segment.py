@@ -26,10 +26,11 @@ class TrajectorySettings:
     out_of_plane: float = 0.1
     max_iterations: int = 12
     trust_region: float = 0.3
-    #: A feasible iterate is polished (see ``scp._polish``) until a step changes its effort by
-    #: less than this share of itself, solving at most ``polish_iterations`` programs.
-    polish_tolerance: float = 1e-5
-    polish_iterations: int = 12
+    #: A feasible iterate is polished (see ``scp._polish``) until its program predicts a decrease
+    #: of the merit below this share of it (a stationary point), solving at most
+    #: ``polish_iterations`` programs (on problem 7 at most 24 were needed, median 5).
+    polish_tolerance: float = 1e-7
+    polish_iterations: int = 40
 
     @property
     def dt(self) -> float:
