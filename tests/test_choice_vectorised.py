@@ -44,6 +44,13 @@ def test_all_problems_at_once_equal_each_problem_alone(rule: ClassRule, seed: in
         np.testing.assert_allclose(fast, per_problem(vp, betas), rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("rule", [SumRule, MeanRule])
+def test_the_rules_score_all_problems_at_once(rule: type[ClassRule]) -> None:
+    # the per-problem fallback gives the same numbers, only many times slower: a fit calls
+    # p_one thousands of times (a method once fell out of SumRule's body unnoticed)
+    assert rule.p_classes_padded is not ClassRule.p_classes_padded
+
+
 def test_bands_keep_padding_small_and_cover_every_problem_once() -> None:
     sols = random_solutions(3)
     costs = ClassCosts.of(sols)

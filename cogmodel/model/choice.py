@@ -350,6 +350,10 @@ class ClassRule:
         return mix_lapse(p, self.lapse)
 
 
+def _row(weights: np.ndarray | None) -> np.ndarray | None:
+    return None if weights is None else weights[None, :]
+
+
 @dataclass(frozen=True)
 class SumRule(ClassRule):
     """The paper's rule: sum of exp(-beta c) over one-hand solutions over the sum over all.
@@ -373,10 +377,6 @@ class SumRule(ClassRule):
         log_two = logsumexp(-betas[:, None] * two[None, :], axis=1, b=_row(w_two))
         # P = 1 / (1 + sum_two / sum_one), a logistic of the log-ratio: stable at both ends.
         return expit(log_one - log_two)
-
-
-def _row(weights: np.ndarray | None) -> np.ndarray | None:
-    return None if weights is None else weights[None, :]
 
     def p_classes_padded(
         self,
