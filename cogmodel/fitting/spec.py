@@ -350,12 +350,19 @@ class FitSpec:
         return np.arange(self.grid_coefs.shape[1]) // n_nuis
 
     def grid_loglik_obs(self) -> np.ndarray:
-        """Per-problem log-likelihood on the grid, shape (G, n_problems)."""
+        """Per-problem log-likelihood on the grid, shape (G, n_problems); read-only."""
+        return self._grid_loglik
+
+    @cached_property
+    def _grid_loglik(self) -> np.ndarray:
+        """Computed once: the fit, the cross-validation and the bootstrap all start from it."""
         obs = self.observations
         x = self.likelihood.features(obs.value, obs.n)
-        return np.einsum("fi,fgi->gi", x, self.grid_coefs) + self.likelihood.constant(
+        ll = np.einsum("fi,fgi->gi", x, self.grid_coefs) + self.likelihood.constant(
             obs.value, obs.n
         )
+        ll.flags.writeable = False
+        return ll
 
 
 def make_spec(
