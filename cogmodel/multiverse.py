@@ -41,6 +41,7 @@ from tqdm.auto import tqdm
 from cogmodel.cache import code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
+from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
 from cogmodel.fitting.crossval import cross_validate
 from cogmodel.fitting.data import Observations, experiments
@@ -415,21 +416,22 @@ def run(
 
     estimates: dict[tuple[Specification, str, str], Estimate] = {}
     claims: list[ClaimResult] = []
-    for s in tqdm(specifications, desc="specifications", disable=not progress):
-        for name, v in per_spec[s].items():
-            for exp in exps:
-                estimates[s, name, exp] = estimate(v, s.free, exp)
-        for claim in CLAIMS:
-            if claim.role not in roles:
-                continue
-            exp = roles[claim.role]
-            a, b = estimates[s, claim.a, exp], estimates[s, claim.b, exp]
-            test = compare(a.boot, b.boot, a.r, b.r)
-            claims.append(
-                ClaimResult(
-                    claim, exp, s, test.r_diff, a.cv_r - b.cv_r, claim_p(test), test.identical
+    with one_blas_thread():  # the fits' tiny linear algebra (cogmodel.fitting.blas)
+        for s in tqdm(specifications, desc="specifications", disable=not progress):
+            for name, v in per_spec[s].items():
+                for exp in exps:
+                    estimates[s, name, exp] = estimate(v, s.free, exp)
+            for claim in CLAIMS:
+                if claim.role not in roles:
+                    continue
+                exp = roles[claim.role]
+                a, b = estimates[s, claim.a, exp], estimates[s, claim.b, exp]
+                test = compare(a.boot, b.boot, a.r, b.r)
+                claims.append(
+                    ClaimResult(
+                        claim, exp, s, test.r_diff, a.cv_r - b.cv_r, claim_p(test), test.identical
+                    )
                 )
-            )
     t2 = time.perf_counter()
     seconds = {
         "predictions": t1 - t0,

@@ -15,6 +15,7 @@ import pandas as pd
 from tqdm.auto import tqdm
 
 from cogmodel.errors import DataFileError
+from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import (
     BootstrapFit,
     Comparison,
@@ -295,6 +296,7 @@ def comparison_pairs(
     return [(a, b) for a, b in pairs if a in have and b in have]
 
 
+@one_blas_thread()
 def analyse(
     predictions: Mapping[str, Predictions],
     data: pd.DataFrame,
