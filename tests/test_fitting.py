@@ -7,6 +7,7 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from cogmodel.cache import Cache
 from cogmodel.errors import DataFileError
 from cogmodel.fitting import (
     BetaMean,
@@ -287,3 +288,31 @@ def test_analyse_tables_and_data_checks():
     bad = pd.concat([data, data.iloc[[0]].assign(problem=999)], ignore_index=True)
     with pytest.raises(DataFileError, match="999"):
         analyse(preds, bad, n_samples=10)
+
+
+def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(tmp_path):
+    n = 12
+    p = toy_predictions("full-efficient", seed=1, n_problems=n).p_one(TRUE_BETA)[0]
+    lab, online = binomial_data(p, n=10, seed=1), rating_data(p, precision=40.0, seed=2)
+    rows = [
+        (problem, obs.experiment, obs.kind, obs.value[j], int(obs.n[j]))
+        for obs in (lab, online)
+        for j, problem in enumerate(obs.problems)
+    ]
+    data = pd.DataFrame(rows, columns=["problem", "experiment", "kind", "value", "n"])
+    preds = {name: toy_predictions(name, seed=s, n_problems=n) for name, s in (("a", 1), ("b", 7))}
+
+    def tables(result) -> list[str]:
+        frames = (result.fits_table(), result.comparisons_table(), result.predictions_table())
+        return [f.to_csv() for f in frames] + [result.summary()]
+
+    fresh = tables(analyse(preds, data, n_samples=100, seed=3))
+    cache = Cache(tmp_path)
+    assert tables(analyse(preds, data, n_samples=100, seed=3, cache=cache)) == fresh
+    assert (cache.stats.hits, cache.stats.misses) == (0, 4)  # 2 variants x 2 experiments
+    assert tables(analyse(preds, data, n_samples=100, seed=3, cache=cache)) == fresh
+    assert (cache.stats.hits, cache.stats.misses) == (4, 4)
+    analyse(preds, data, n_samples=100, seed=4, cache=cache)  # other resamples: every fit anew
+    preds["b"] = toy_predictions("b", seed=8, n_problems=n)  # other predictions: b's fits anew
+    analyse(preds, data, n_samples=100, seed=4, cache=cache)
+    assert (cache.stats.hits, cache.stats.misses) == (6, 10)

@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 from cogmodel import multiverse
+from cogmodel.cache import Cache
 from cogmodel.commands import (
     ProgressBar,
     add_out_option,
@@ -161,6 +162,7 @@ def run(args: argparse.Namespace) -> int:
         comparisons=DEFAULT_COMPARISONS,
         participants=not args.no_participants,
         progress=not (args.no_progress or args.quiet),
+        cache=None if args.no_cache else Cache(Path(args.cache_dir)) if args.cache_dir else Cache(),
     )
     robustness = multiverse.robustness(out.path, problems, data)
     with out.replace() as staging:

@@ -8,17 +8,19 @@ twins). Everything random comes from one seed.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
+from cogmodel.cache import Cache, canonical, code_fingerprint
 from cogmodel.errors import DataFileError
 from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import (
     BootstrapFit,
     Comparison,
+    Resamples,
     compare,
     draw,
     human_r,
@@ -31,7 +33,7 @@ from cogmodel.fitting.data import Observations, columns_for, experiments
 from cogmodel.fitting.fit import fit
 from cogmodel.fitting.protocol import PaperProtocol, paper_protocol
 from cogmodel.fitting.result import Fit, analysis_summary
-from cogmodel.fitting.spec import Predictions, make_spec
+from cogmodel.fitting.spec import FitSpec, Predictions, make_spec
 from cogmodel.fitting.stats import pearson_r
 
 #: Fewer problems than this and the report and the CLI flag the data as small: at n = 10 the 95%
@@ -296,6 +298,35 @@ def comparison_pairs(
     return [(a, b) for a, b in pairs if a in have and b in have]
 
 
+@dataclass(frozen=True, eq=False)
+class FitUnit:
+    """What :func:`analyse` computes for one variant and experiment (the unit it caches)."""
+
+    fit: Fit
+    cv: CrossValidation
+    boot: BootstrapFit
+    no_lapse: Fit | None
+    cv_no_lapse: CrossValidation | None
+
+
+def fit_unit(spec: FitSpec, plain: FitSpec | None, samples: Resamples) -> FitUnit:
+    """Fit (with intervals), cross-validate and bootstrap ``spec``; fit and cross-validate
+    ``plain`` (the fit without a lapse) if given. The fits drop statsmodels' results object,
+    which holds the spec and its caches and nothing the tables read."""
+    return FitUnit(
+        fit=replace(fit(spec), results=None),
+        cv=cross_validate(spec),
+        boot=refit(spec, samples),
+        no_lapse=None if plain is None else replace(fit(plain, intervals=False), results=None),
+        cv_no_lapse=None if plain is None else cross_validate(plain),
+    )
+
+
+def _content(p: Predictions) -> tuple:
+    """Everything of a variant's predictions that its fits depend on, for the cache key."""
+    return (p.variant, p.problems, p.solutions, p.rule, getattr(p, "model", None))
+
+
 @one_blas_thread()
 def analyse(
     predictions: Mapping[str, Predictions],
@@ -308,6 +339,7 @@ def analyse(
     comparisons: Sequence[tuple[str, str]] = DEFAULT_COMPARISONS,
     participants: bool = True,
     progress: bool = False,
+    cache: Cache | None = None,
 ) -> Analysis:
     """Fit every variant to every experiment, cross-validate, bootstrap and compare.
 
@@ -319,7 +351,9 @@ def analyse(
     makes every likelihood a property of the model. The argument does not look at any fit.
     ``participants`` resamples participants as well as problems when the data has one row per
     participant. The paper's protocol (:func:`~cogmodel.fitting.protocol.paper_protocol`) runs
-    on the same resamples.
+    on the same resamples. With ``cache``, each variant and experiment's fits, cross-validations
+    and bootstrap come from the disk cache when the predictions, the data, the settings and the
+    fitting code are the same as when they were stored (:func:`fit_unit`).
     """
     if not predictions:
         raise DataFileError("no variants to fit")
@@ -338,15 +372,25 @@ def analyse(
         for v, e in (keys if lapse else ())
     }
     samples = draw(exps, n_samples=n_samples, seed=seed, participants=participants)
-    fits: dict[tuple[str, str], Fit] = {}
-    cvs: dict[tuple[str, str], CrossValidation] = {}
-    boots: dict[tuple[str, str], BootstrapFit] = {}
+    settings = (canonical(exps), n_samples, seed, participants, method, lapse)
+    code = code_fingerprint("cogmodel.fitting", "cogmodel.model") if cache else ""
+    units: dict[tuple[str, str], FitUnit] = {}
     for key in tqdm(keys, desc="fit, cross-validate, bootstrap", disable=not progress):
-        fits[key] = fit(specs[key])
-        cvs[key] = cross_validate(specs[key])
-        boots[key] = refit(specs[key], samples)
-    no_lapse = {key: fit(spec, intervals=False) for key, spec in plain_specs.items()}
-    cv_no_lapse = {key: cross_validate(spec) for key, spec in plain_specs.items()}
+        spec, plain = specs[key], plain_specs.get(key)
+
+        def compute(spec: FitSpec = spec, plain: FitSpec | None = plain) -> FitUnit:
+            return fit_unit(spec, plain, samples)
+
+        if cache is None:
+            units[key] = compute()
+        else:
+            inputs = (_content(predictions[key[0]]), key[1], settings)
+            units[key] = cache.get_or_compute("analysis-fits", inputs, compute, code)
+    fits = {k: u.fit for k, u in units.items()}
+    cvs = {k: u.cv for k, u in units.items()}
+    boots = {k: u.boot for k, u in units.items()}
+    no_lapse = {k: u.no_lapse for k, u in units.items() if u.no_lapse is not None}
+    cv_no_lapse = {k: u.cv_no_lapse for k, u in units.items() if u.cv_no_lapse is not None}
     pairs = comparison_pairs(predictions, comparisons)
     tests = tuple(
         compare(boots[a, e], boots[b, e], fits[a, e].r, fits[b, e].r)
