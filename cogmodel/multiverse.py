@@ -13,7 +13,8 @@ resamples, and tests the paper's claims (:data:`CLAIMS`) with the paired bootstr
 
 Variants that several specifications share (the symbolic ones do not depend on the physics) are
 predicted and fitted once. Predictions go through :func:`~cogmodel.model.predict.run_model` and
-its disk cache, so a second run costs only the fits.
+its disk cache, and the fits through the same cache by content, so a second run fits only what
+it has not fitted before.
 
 Extension point: a new physics is one more entry in :data:`PHYSICS` (a label and how it builds
 the :class:`~cogmodel.model.parts.Physics` part at a threshold); a new open choice is one more
@@ -38,9 +39,10 @@ import numpy as np
 import pandas as pd
 from tqdm.auto import tqdm
 
-from cogmodel.cache import code_fingerprint, content_key
+from cogmodel.cache import Cache, canonical, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
+from cogmodel.fitting.analysis import prediction_content
 from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
 from cogmodel.fitting.crossval import cross_validate
@@ -404,14 +406,26 @@ def run(
     samples = draw(exps, n_samples=n_samples, seed=seed)
     fitted: dict[tuple[Variant, tuple[str, ...], str], Estimate] = {}
 
+    # the fits are cached by content too: a second run, or one with more specifications, fits
+    # only what it has not fitted before
+    cache = Cache(Path(cache_dir)) if cache_dir else Cache()
+    settings = (canonical(exps), n_samples, seed)
+    code = code_fingerprint("cogmodel.fitting", "cogmodel.model", "cogmodel.multiverse")
+
     def estimate(v: Variant, free: tuple[str, ...], exp: str) -> Estimate:
         key = (v, free, exp)
         if key not in fitted:
-            spec = make_spec(model.predictions[unique[v].name], exps[exp], free=free)
-            f = fit(spec, intervals=False)
-            lapse = f.params.get("lapse", 0.0)
-            cv = cross_validate(spec)
-            fitted[key] = Estimate(cv.r, f.r, f.beta, lapse, refit(spec, samples))
+            predictions = model.predictions[unique[v].name]
+
+            def compute() -> Estimate:
+                spec = make_spec(predictions, exps[exp], free=free)
+                f = fit(spec, intervals=False)
+                lapse = f.params.get("lapse", 0.0)
+                cv = cross_validate(spec)
+                return Estimate(cv.r, f.r, f.beta, lapse, refit(spec, samples))
+
+            inputs = (prediction_content(predictions), free, exp, settings)
+            fitted[key] = cache.get_or_compute("multiverse-estimate", inputs, compute, code)
         return fitted[key]
 
     estimates: dict[tuple[Specification, str, str], Estimate] = {}

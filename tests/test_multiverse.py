@@ -87,7 +87,7 @@ def test_experiment_roles():
     assert mv.experiment_roles(["lab"]) == {1: "lab"}
 
 
-def test_quick_multiverse_end_to_end(experiment):
+def test_quick_multiverse_end_to_end(experiment, monkeypatch):
     problems, data, tmp = experiment
     out = tmp / "out"
     args = ["multiverse", "--problems", str(problems), "--data", str(data), "--out", str(out)]
@@ -114,6 +114,12 @@ def test_quick_multiverse_end_to_end(experiment):
     assert f"of {n_specs} specifications" in report
     assert all(f"`{s.label}`" in report for s in mv.QUICK)  # every specification reported
     assert (out / "fig_specifications.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # a second run reads every fit from the cache (fitting would fail) and writes the same table
+    csv = (out / "specifications.csv").read_bytes()
+    with monkeypatch.context() as m:
+        m.setattr(mv, "fit", lambda *a, **k: pytest.fail("fitted again"))
+        assert main(args) == 0
+    assert (out / "specifications.csv").read_bytes() == csv
     # the folder is shared as reports/ is: a reproduce into it keeps the multiverse's files
     again = ["reproduce", "--problems", str(problems), "--data", str(data), "--out", str(out)]
     again += ["--cache-dir", str(tmp / "cache"), "--samples", "100", "--no-progress"]

@@ -322,8 +322,8 @@ def fit_unit(spec: FitSpec, plain: FitSpec | None, samples: Resamples) -> FitUni
     )
 
 
-def _content(p: Predictions) -> tuple:
-    """Everything of a variant's predictions that its fits depend on, for the cache key."""
+def prediction_content(p: Predictions) -> tuple:
+    """Everything of a variant's predictions that its fits depend on, for a cache key."""
     return (p.variant, p.problems, p.solutions, p.rule, getattr(p, "model", None))
 
 
@@ -384,7 +384,7 @@ def analyse(
         if cache is None:
             units[key] = compute()
         else:
-            inputs = (_content(predictions[key[0]]), key[1], settings)
+            inputs = (prediction_content(predictions[key[0]]), key[1], settings)
             units[key] = cache.get_or_compute("analysis-fits", inputs, compute, code)
     fits = {k: u.fit for k, u in units.items()}
     cvs = {k: u.cv for k, u in units.items()}
