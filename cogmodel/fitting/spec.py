@@ -198,9 +198,10 @@ class FitSpec:
             self._p_cache[key] = p
         return p if lapse is None else mix_lapse(p, lapse)
 
-    @property
+    @cached_property
     def rule_lapse(self) -> float | None:
-        """The lapse of the predictions' rule, or None if the rule has none."""
+        """The lapse of the predictions' rule, or None if the rule has none (read once: every
+        prediction on the beta path asks)."""
         if hasattr(self.predictions, "values"):
             return self.predictions.values().get("choice.lapse")
         return getattr(getattr(self.predictions, "rule", None), "lapse", None)
@@ -216,11 +217,16 @@ class FitSpec:
         key = ("lapse 0", betas.tobytes())
         p = self._p_cache.get(key)
         if p is None:
-            p = self.predictions.with_lapse(0.0).p_one(betas)[:, self.columns]
+            p = self._lapse_free.p_one(betas)[:, self.columns]
             if len(self._p_cache) > 1000:
                 self._p_cache.clear()
             self._p_cache[key] = p
         return mix_lapse(p, lapse)
+
+    @cached_property
+    def _lapse_free(self) -> Predictions:
+        """The predictions at lapse 0 (made once, not at each beta the optimisers try)."""
+        return self.predictions.with_lapse(0.0)
 
     def predict(self, params: np.ndarray) -> np.ndarray:
         """P(one hand) for each observed problem at ``params``."""
