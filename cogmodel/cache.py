@@ -1,4 +1,4 @@
-"""A content-addressed disk cache for expensive results (plans, motions, stability verdicts).
+"""A content-addressed disk cache for expensive results (plans, motions, stability verdicts, fits).
 
 An entry's key is the sha256 of a canonical serialisation of everything its value depends on:
 a kind (what is computed), the inputs and settings, the cache format version and a fingerprint of
