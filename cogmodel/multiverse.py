@@ -42,7 +42,7 @@ from tqdm.auto import tqdm
 from cogmodel.cache import Cache, canonical, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
-from cogmodel.fitting.analysis import prediction_content
+from cogmodel.fitting.analysis import fitting_code, prediction_content
 from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
 from cogmodel.fitting.crossval import cross_validate
@@ -410,7 +410,7 @@ def run(
     # only what it has not fitted before
     cache = Cache(Path(cache_dir)) if cache_dir else Cache()
     settings = (canonical(exps), n_samples, seed)
-    code = code_fingerprint("cogmodel.fitting", "cogmodel.model", "cogmodel.multiverse")
+    code = fitting_code("cogmodel.multiverse")
 
     def estimate(v: Variant, free: tuple[str, ...], exp: str) -> Estimate:
         key = (v, free, exp)

@@ -12,6 +12,8 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 import pandas as pd
+import scipy
+import statsmodels
 from tqdm.auto import tqdm
 
 from cogmodel.cache import Cache, canonical, code_fingerprint
@@ -322,6 +324,13 @@ def fit_unit(spec: FitSpec, plain: FitSpec | None, samples: Resamples) -> FitUni
     )
 
 
+def fitting_code(*modules: str) -> str:
+    """The code behind cached fits: cogmodel's fitting and model source (and ``modules``) and
+    the versions of the numerical libraries (another scipy's L-BFGS-B may end elsewhere)."""
+    versions = " ".join(f"{m.__name__} {m.__version__}" for m in (np, scipy, statsmodels))
+    return code_fingerprint("cogmodel.fitting", "cogmodel.model", *modules) + versions
+
+
 def prediction_content(p: Predictions) -> tuple:
     """Everything of a variant's predictions that its fits depend on, for a cache key."""
     return (p.variant, p.problems, p.solutions, p.rule, getattr(p, "model", None))
@@ -373,7 +382,7 @@ def analyse(
     }
     samples = draw(exps, n_samples=n_samples, seed=seed, participants=participants)
     settings = (canonical(exps), n_samples, seed, participants, method, lapse)
-    code = code_fingerprint("cogmodel.fitting", "cogmodel.model") if cache else ""
+    code = fitting_code() if cache else ""
     units: dict[tuple[str, str], FitUnit] = {}
     for key in tqdm(keys, desc="fit, cross-validate, bootstrap", disable=not progress):
         spec, plain = specs[key], plain_specs.get(key)
