@@ -5,8 +5,9 @@ L-BFGS-B on one to three parameters, the likelihood's products). OpenBLAS starts
 such calls anyway, and on the 2-core machine their waiting doubled the CPU time of the analysis
 (measured 3.9 s against 1.7 s of CPU on the same fits). numpy and scipy each load their own
 OpenBLAS, so :func:`one_blas_thread` sets every loaded one, through its C API as threadpoolctl
-does, and restores the counts afterwards. Products split over threads by output blocks, so the
-numbers do not change. Where no OpenBLAS is found (another BLAS, another system) it does nothing.
+does, and restores the counts afterwards. The numbers did not change (a warm reproduce wrote
+reports/ byte for byte as before). Where no OpenBLAS is found (another BLAS, another system) it
+does nothing.
 """
 
 from __future__ import annotations
