@@ -198,9 +198,10 @@ class FitSpec:
             self._p_cache[key] = p
         return p if lapse is None else mix_lapse(p, lapse)
 
-    @property
+    @cached_property
     def rule_lapse(self) -> float | None:
-        """The lapse of the predictions' rule, or None if the rule has none."""
+        """The lapse of the predictions' rule, or None if the rule has none (read once: every
+        prediction on the beta path asks)."""
         if hasattr(self.predictions, "values"):
             return self.predictions.values().get("choice.lapse")
         return getattr(getattr(self.predictions, "rule", None), "lapse", None)
@@ -216,11 +217,16 @@ class FitSpec:
         key = ("lapse 0", betas.tobytes())
         p = self._p_cache.get(key)
         if p is None:
-            p = self.predictions.with_lapse(0.0).p_one(betas)[:, self.columns]
+            p = self._lapse_free.p_one(betas)[:, self.columns]
             if len(self._p_cache) > 1000:
                 self._p_cache.clear()
             self._p_cache[key] = p
         return mix_lapse(p, lapse)
+
+    @cached_property
+    def _lapse_free(self) -> Predictions:
+        """The predictions at lapse 0 (made once, not at each beta the optimisers try)."""
+        return self.predictions.with_lapse(0.0)
 
     def predict(self, params: np.ndarray) -> np.ndarray:
         """P(one hand) for each observed problem at ``params``."""
@@ -350,12 +356,19 @@ class FitSpec:
         return np.arange(self.grid_coefs.shape[1]) // n_nuis
 
     def grid_loglik_obs(self) -> np.ndarray:
-        """Per-problem log-likelihood on the grid, shape (G, n_problems)."""
+        """Per-problem log-likelihood on the grid, shape (G, n_problems); read-only."""
+        return self._grid_loglik
+
+    @cached_property
+    def _grid_loglik(self) -> np.ndarray:
+        """Computed once: the fit, the cross-validation and the bootstrap all start from it."""
         obs = self.observations
         x = self.likelihood.features(obs.value, obs.n)
-        return np.einsum("fi,fgi->gi", x, self.grid_coefs) + self.likelihood.constant(
+        ll = np.einsum("fi,fgi->gi", x, self.grid_coefs) + self.likelihood.constant(
             obs.value, obs.n
         )
+        ll.flags.writeable = False
+        return ll
 
 
 def make_spec(
