@@ -1,29 +1,33 @@
-"""The fits run with one OpenBLAS thread, and the counts are restored afterwards."""
+"""The fits run with one BLAS thread, and the counts are restored afterwards."""
 
 from __future__ import annotations
 
-import numpy as np
 import pytest
 import scipy.optimize  # noqa: F401  (loads scipy's own OpenBLAS beside numpy's)
+from threadpoolctl import threadpool_info
 
-from cogmodel.fitting.blas import _loaded_openblas, one_blas_thread
+from cogmodel.fitting.blas import one_blas_thread
+
+
+def _blas_threads() -> list[int]:
+    return [i["num_threads"] for i in threadpool_info() if i["user_api"] == "blas"]
 
 
 def test_one_thread_inside_and_the_counts_restored_after() -> None:
-    libs = _loaded_openblas()
-    if not libs:
-        pytest.skip("no OpenBLAS loaded (another BLAS): one_blas_thread does nothing")
-    before = [get() for get, _ in libs]
+    before = _blas_threads()
+
+    @one_blas_thread()
+    def fit() -> list[int]:
+        return _blas_threads()
+
+    assert fit() == [1] * len(before)
     with one_blas_thread():
-        assert [get() for get, _ in libs] == [1] * len(libs)
-        a = np.arange(12.0).reshape(3, 4)
-        np.testing.assert_array_equal(a @ a.T, np.einsum("ij,kj->ik", a, a))
-    assert [get() for get, _ in libs] == before
+        assert _blas_threads() == [1] * len(before)
+    assert _blas_threads() == before
 
 
 def test_the_counts_are_restored_when_the_block_raises() -> None:
-    libs = _loaded_openblas()
-    before = [get() for get, _ in libs]
+    before = _blas_threads()
     with pytest.raises(ValueError), one_blas_thread():
         raise ValueError("a failed fit")
-    assert [get() for get, _ in libs] == before
+    assert _blas_threads() == before
