@@ -110,30 +110,22 @@ def _polish(spec, prog, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarr
     :func:`_scp`: a step is taken only if it stays feasible and achieves ``_ACCEPT`` of the
     decrease its program predicted. It ends at a stationary point, when the predicted decrease
     is below ``settings.polish_tolerance`` of the merit, or when the region falls below
-    ``_SMALLEST_REGION`` or after ``settings.polish_iterations`` programs (both are reported
-    by the benchmark that checks reproducibility, not silently). Returns the last feasible
-    iterate and its effort."""
+    ``_SMALLEST_REGION`` or after ``settings.polish_iterations`` programs. Returns the last
+    feasible iterate and its effort."""
     st = spec.settings
     rows = _linearise(spec, prog, Iterate(spec, Qfull, collisions.obstacles), collisions)
     merit, region = _merit(prog, Qfull[:, dofs], rows), st.trust_region
     for _ in range(st.polish_iterations):
-        qbar = Qfull[:, dofs]
-        prog.lo = np.maximum(prog.limits[0], qbar - region)
-        prog.hi = np.minimum(prog.limits[1], qbar + region)
         taken = False
-        if prog.solve() in ("optimal", "optimal_inaccurate"):
+        if _solve_within(prog, Qfull[:, dofs], region) in _SOLVED:
             predicted = merit - prog.objective
             if predicted <= st.polish_tolerance * merit:
                 break
-            trial = Qfull.copy()
-            trial[:, dofs] = prog.solution
-            trial = _restore(spec, trial, prog.limits, dofs)
-            trial_it = Iterate(spec, trial, collisions.obstacles)
+            trial, trial_it = _step(spec, prog, Qfull, dofs, collisions)
             err, _ = end_errors(spec, trial_it.arms)
             viol, _ = violations(spec, trial_it, collisions)
             if err < st.tolerance and viol < st.tolerance:
-                trial_rows = assemble(spec, trial_it, collisions, prog.rows)
-                trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+                trial_merit, trial_rows = _true_merit(spec, prog, trial, trial_it, dofs, collisions)
                 taken = merit - trial_merit >= _ACCEPT * predicted
         if not taken:
             region *= _SHRINK
@@ -145,6 +137,30 @@ def _polish(spec, prog, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarr
         Qfull, merit = trial, trial_merit
         _linearise(spec, prog, trial_it, collisions, trial_rows)
     return Qfull, _effort(spec, Qfull)
+
+
+_SOLVED = ("optimal", "optimal_inaccurate")
+
+
+def _solve_within(prog: Program, qbar: np.ndarray, region: float) -> str:
+    """Solve the program within the trust region ``region`` (rad) around ``qbar``: its status."""
+    prog.lo = np.maximum(prog.limits[0], qbar - region)
+    prog.hi = np.minimum(prog.limits[1], qbar + region)
+    return prog.solve()
+
+
+def _step(spec, prog: Program, Qfull, dofs, collisions: CollisionSet) -> tuple[np.ndarray, Iterate]:
+    """The program's solution as the next trial iterate (corrected, see :func:`_restore`)."""
+    trial = Qfull.copy()
+    trial[:, dofs] = prog.solution
+    trial = _restore(spec, trial, prog.limits, dofs)
+    return trial, Iterate(spec, trial, collisions.obstacles)
+
+
+def _true_merit(spec, prog: Program, trial, trial_it: Iterate, dofs, collisions) -> tuple:
+    """The trial's merit at its true kinematics, and its linearised rows (reused if taken)."""
+    rows = assemble(spec, trial_it, collisions, prog.rows)
+    return _merit(prog, trial[:, dofs], rows), rows
 
 
 def _linearise(
@@ -223,21 +239,15 @@ def _scp(spec, prog, Qfull, dofs, collisions: CollisionSet, max_iterations: int)
         # A guess far from feasible in what the elastic program keeps hard (e.g. too fast for
         # the velocity limits) may need a wider trust region: widened up to twice.
         for widen in range(_WIDENINGS + 1):
-            prog.lo = np.maximum(prog.limits[0], qbar - region * _WIDEN**widen)
-            prog.hi = np.minimum(prog.limits[1], qbar + region * _WIDEN**widen)
-            status = prog.solve()
-            if status in ("optimal", "optimal_inaccurate"):
+            status = _solve_within(prog, qbar, region * _WIDEN**widen)
+            if status in _SOLVED:
                 break
-        if status not in ("optimal", "optimal_inaccurate"):
+        if status not in _SOLVED:
             reason = f"trajectory program {status} at iteration {iteration}"
             break
-        trial = Qfull.copy()
-        trial[:, dofs] = prog.solution
-        trial = _restore(spec, trial, prog.limits, dofs)
-        trial_it = Iterate(spec, trial, collisions.obstacles)
+        trial, trial_it = _step(spec, prog, Qfull, dofs, collisions)
         predicted = merit - prog.objective
-        trial_rows = assemble(spec, trial_it, collisions, prog.rows)
-        trial_merit = _merit(prog, trial[:, dofs], trial_rows)
+        trial_merit, trial_rows = _true_merit(spec, prog, trial, trial_it, dofs, collisions)
         if merit - trial_merit < _ACCEPT * predicted:
             region *= _SHRINK
             reason = f"not converged: no step decreases the merit after {iteration} iterations"
