@@ -649,11 +649,11 @@ def test_a_tie_between_separating_axes_is_broken_the_same_way_under_last_bit_noi
         found.add(tuple(np.round(normal, 12)))
     assert len(found) == 1, found
     # Beyond the tie, the larger gap wins as before.
-    _, normal = polygon_clearances(_rectangle(0.12, 0.07 + 1e-6), obstacle)
+    _, normal = polygon_clearances(_rectangle(0.12, 0.07 + 1e-5), obstacle)
     assert np.allclose(normal, [0.0, 1.0])
     assert first_max(np.array([0.3, 0.3 + 1e-15, 0.1])) == 0
     assert first_max(np.array([0.3 - 1e-15, 0.3, 0.1])) == 0
-    assert first_max(np.array([0.3, 0.3 + 1e-6, 0.1])) == 1
+    assert first_max(np.array([0.3, 0.3 + 1e-5, 0.1])) == 1
 
 
 def test_obstacles_at_the_same_distance_are_ordered_by_index_under_last_bit_noise():

@@ -31,8 +31,12 @@ TABLE_OBSTACLE = Obstacle("table", None)
 
 #: Candidates within this (m) of the best are a tie, won by the first: a canonical rule, so that
 #: values equal in exact arithmetic (a face's two corners along its normal, a block as far
-#: beyond another's side as above its top) do not pick a different row by last-bit noise.
-TIE = 1e-9
+#: beyond another's side as above its top) do not pick a different row by last-bit noise; and a
+#: distance within it of a threshold meets the threshold (a table place on the 5 mm grid exactly
+#: the place gap from a block: its verdict was the sign of a 1e-16 rounding error). A
+#: micrometre: far below any distance the model means, far above last-bit noise and the 1e-9 m
+#: perturbation the reproducibility benchmark applies.
+TIE = 1e-6
 
 
 def first_max(values: np.ndarray) -> np.ndarray:

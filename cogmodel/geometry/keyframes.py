@@ -21,7 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cogmodel.geometry.collision import point_clearances
+from cogmodel.geometry.collision import TIE, nearest_first, point_clearances
 from cogmodel.geometry.frames import compose, hand_goal, local_point, relative, wrap
 from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.robot import robot
@@ -151,7 +151,7 @@ def _overlap(blocks: dict[str, Pose], scene: Scene, ignore: set[str], gap: float
         for other in scene.blocks:
             if other.name in ignore:
                 continue
-            if contact(corners, other.corners()).gap < gap:
+            if contact(corners, other.corners()).gap < gap - TIE:
                 return other.name
     return None
 
@@ -215,7 +215,7 @@ def _grasp(arm, move, scene, problem, seed, clearance, separation, avoid, antici
         for b in scene.blocks
         if anticipate == 2
         and b.name not in held_names
-        and contact(b.corners(), goal_outline).gap >= 0.0
+        and contact(b.corners(), goal_outline).gap >= -TIE
     ]
     reason = f"no grasp of {move.obj} within the hand's tilt range"
     for _, s, phi, delta in candidates:
@@ -356,7 +356,7 @@ def _release_goals(
         x_max = table.x_max - _extent(obj, angle, np.array([1.0, 0.0]))
         z = _extent(obj, angle, np.array([0.0, 1.0]))
         xs = np.arange(x_min, x_max + 1e-9, _PLACE_STEP)  # x_max included
-        xs = xs[np.argsort(np.abs(xs - obj.pose.x), kind="stable")]
+        xs = xs[nearest_first(np.abs(xs - obj.pose.x))]
         goals = [Pose(float(x), z, angle) for x in xs]
         what = f"place {move.obj} on the table"
     else:

@@ -21,6 +21,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from cogmodel.geometry.collision import TIE
 from cogmodel.geometry.frames import hand_goal, planar_hand, shifted
 from cogmodel.geometry.ik import solve_ik
 from cogmodel.geometry.keyframes import (
@@ -240,7 +241,7 @@ def _rise_over(load: list[Block], placed: list[Block], settings: GeometrySetting
         p
         for p, up in zip(placed, lifted, strict=True)
         if any(
-            contact(b.corners(), o.corners()).gap < settings.place_gap
+            contact(b.corners(), o.corners()).gap < settings.place_gap - TIE
             for b in load
             for o in (p, up)
         )
