@@ -112,6 +112,24 @@ def test_settle_returns_rest_poses(engine):
 
 
 @engines
+def test_the_scene_after_a_fall_has_no_settling_drift(engine):
+    """A plan goes on from the settled scene less the simulation's drift: the block that stayed
+    keeps its exact pose, the one that fell lies exactly flat (issue 15: the drift's digits are
+    chaotic, and a 1e-9 m shift of the scene flipped later grasp choices)."""
+    r = check_stability(OVERHANG, engine=engine, settle=True)
+    raw, settled = r.final_scene(OVERHANG), r.settled_scene(OVERHANG)
+    a = OVERHANG.block("A").pose
+    assert raw.block("A").pose != a  # the simulation moved it a little
+    assert settled.block("A").pose == a
+    b = settled.block("B").pose
+    assert b.angle == pytest.approx(raw.block("B").pose.angle, abs=math.radians(1.0))
+    assert b.angle == round(b.angle / (math.pi / 2)) * (math.pi / 2)
+    assert (b.x, b.z) == (raw.block("B").pose.x, raw.block("B").pose.z)
+    # A held block stays in the hand whatever the simulation says.
+    assert r.settled_scene(OVERHANG, frozenset("B")).block("B").pose == OVERHANG.block("B").pose
+
+
+@engines
 def test_early_stop_keeps_the_verdict(engine):
     full = StabilitySettings(early_stop=False)
     for s in (TOWER, LEANING, OVERHANG, CANTILEVER.without("C")):

@@ -314,10 +314,10 @@ def _judge(physics: Physics, state: MotionState, resume: MotionState) -> Check:
     if physics.perception is not None:
         perceived = physics.perceive(state.scene, state.held)
     verdict = physics.check(state.scene, state.held)
-    settled = verdict.final_scene(state.scene)
-    moved = displaced(state.scene, settled, state.held)
+    moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
     if verdict.stable and not moved:
         return Check(False, resume, verdict, moved, perceived)
+    settled = verdict.settled_scene(state.scene, state.held)
     return Check(True, with_scene(resume, settled), verdict, moved, perceived)
 
 
@@ -334,11 +334,12 @@ def executed_motion(problem: Problem, outcome: PlanOutcome, execution: Execution
     def settle(t: int, state: MotionState) -> MotionState:
         if t in outcome.falls:
             verdict = physics.check(state.scene, state.held)
-            state = with_scene(state, verdict.final_scene(state.scene))
+            state = with_scene(state, verdict.settled_scene(state.scene, state.held))
         if t + 1 in outcome.lift_falls:
             up = lifted(state, plan.at(t + 1), body.geometry)
             assert up is not None
-            state = with_scene(state, physics.check(up.scene, up.held).final_scene(up.scene))
+            verdict = physics.check(up.scene, up.held)
+            state = with_scene(state, verdict.settled_scene(up.scene, up.held))
         return state
 
     return execute(plan, problem, body.geometry, settle)

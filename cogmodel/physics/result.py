@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 
 from cogmodel.scene import Pose, Scene
@@ -9,6 +10,15 @@ from cogmodel.scene import Pose, Scene
 #: Readings below this (J) are a resting scene's solver noise (see :mod:`cogmodel.physics`);
 #: reports print them as "< 1e-6 J".
 ENERGY_FLOOR = 1e-6
+
+#: After a fall, a free block that moved less than this (m, rad) stays where it was, and a block
+#: that came to rest within this angle of lying or upright is turned exactly there. Below it
+#: lies the simulation's settling drift (a resting block creeps ~1e-4 m and ~1e-3 rad while
+#: another falls), whose digits are chaotic: a 1e-9 m shift of the scene moved them by 1e-4 and
+#: so flipped later grasp choices between mirror-image tilts (issue 15). A millimetre and a
+#: degree are far below what the model reads as a displacement (the scene's tolerances, 1 cm
+#: and 8 deg) and within the photos' precision (2-3 mm).
+DRIFT = (1e-3, math.radians(1.0))
 
 
 class SimulationError(RuntimeError):
@@ -86,3 +96,23 @@ class StabilityResult:
     def final_scene(self, scene: Scene) -> Scene:
         """The scene with its blocks where the simulation left them."""
         return scene.with_poses(dict(self.final_poses))
+
+    def settled_scene(self, scene: Scene, held: frozenset[str] = frozenset()) -> Scene:
+        """The scene a plan goes on from after a fall: the blocks where the simulation left
+        them, less the settling drift (see :data:`DRIFT`); held blocks stay in the hand."""
+        position, angle = DRIFT
+        quarter = math.pi / 2
+        poses = {}
+        for name, end in self.final_poses:
+            start = scene.block(name).pose
+            if name in held:
+                continue
+            if math.hypot(end.x - start.x, end.z - start.z) < position and (
+                abs(end.angle - start.angle) < angle
+            ):
+                continue
+            k = round(end.angle / quarter)
+            if abs(end.angle - k * quarter) < angle:
+                end = Pose(end.x, end.z, k * quarter)
+            poses[name] = end
+        return scene.with_poses(poses)
