@@ -141,12 +141,15 @@ def test_noisy_presets() -> None:
 
 
 @pytest.mark.slow
-def test_zero_noise_reproduces_every_plan_outcome(tmp_path) -> None:
+def test_zero_noise_reproduces_every_plan_outcome() -> None:
+    """Every plan of every paper problem (the full model's "all" set): the same outcome with and
+    without a zero-noise perception. The project's cache is used (content-keyed, so it cannot
+    give another answer): after ``make reproduce`` the geometry before any fall is warm."""
     problems = load_problems()
     zero = Execution(Physics(DART, perception=ZERO), FULL.body)
-    for i in (2, 4, 5, 8):
-        problem = problems.problem(i)
-        rollouts = Rollouts(problem, Cache(tmp_path))
+    for problem in problems.problems:
+        i = problem.id
+        rollouts = Rollouts(problem, Cache())
         for plan in FULL.plan_set.solve(problem).plans:
             det = rollouts.outcome(plan, FULL.plan_set, FULL.execution)
             noisy = rollouts.outcome(plan, FULL.plan_set, zero)

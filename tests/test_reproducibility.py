@@ -20,13 +20,6 @@ BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_blas.py"
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(
-    strict=True,
-    reason="issue 15 open: across BLAS kernels every bound holds (255 plans, worst 1e-4, no "
-    "verdict changes); the 1e-9 m shift moves problem 26's keyframes (59 % of its segments "
-    "start or end more than 1e-4 rad elsewhere) and with them 44 plans' efforts by > 1 %, "
-    "worst 19 % (problems 7, 18 and 23 hold, worst 1.3e-4; measured 2026-12-17)",
-)
 def test_effort_variant_does_not_move_with_the_blas_kernel_or_a_nanometre_shift() -> None:
     done = subprocess.run(
         [sys.executable, str(BENCH), "--parallel", "2"], capture_output=True, text=True
