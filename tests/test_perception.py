@@ -156,7 +156,9 @@ def test_zero_noise_reproduces_every_plan_outcome() -> None:
             assert replace(noisy, perceived=None) == det, (i, plan)
             fell = bool(det.falls) or det.failure == "fall"
             assert noisy.p_stable == (0.0 if fell else 1.0), (i, plan)
-            assert noisy.expected_falls == det.recoverable_falls
+            # A plan that fails by a fall counts that last, fatal fall as well.
+            fatal = det.failure == "fall"
+            assert noisy.expected_falls == det.recoverable_falls + fatal, (i, plan)
 
 
 def test_resting_energies_print_as_a_floor() -> None:
