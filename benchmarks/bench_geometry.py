@@ -17,6 +17,10 @@ For the minimal one-hand and two-hand plans (the paper's efficient plan set) of 
   violations, tilt, joint and velocity limits) finds nothing beyond 1 mm (1 mrad); only plans
   feasible for both are compared.
 
+* ours, one start: the same, each segment solved from its first initial guess only (the model
+  solves every guess and keeps the least effort, issue 15; KOMO is given one initialisation, so
+  this column is the like-for-like speed, the first the model's cost);
+
 The two solvers take turns on each plan, ``REPEATS`` times (fewer once KOMO has spent
 ``SLOW_PLAN`` seconds on it), and each one's fastest run counts; "own" is KOMO's own
 feasibility flag, beside our ruler's verdict.
@@ -29,6 +33,7 @@ and Debian's liblapack3; without them it says so and exits 0).
 
 from __future__ import annotations
 
+import itertools
 import statistics
 import sys
 import time
@@ -37,6 +42,7 @@ from cogmodel.geometry import execute
 from cogmodel.geometry import ik as ik_module
 from cogmodel.geometry import motion as motion_module
 from cogmodel.geometry import trajectory as trajectory_module
+from cogmodel.geometry.trajectory import scp as scp_module
 from cogmodel.scene import load_problems
 from cogmodel.variants import PlanSet
 
@@ -57,6 +63,25 @@ def ours(plan, problem) -> tuple[float, object]:
     t0 = time.perf_counter()
     m = execute(plan, problem)
     return time.perf_counter() - t0, m
+
+
+def ours_one_start(plan, problem, specs) -> tuple[float, bool]:
+    """Cold wall time (s) of our solver with every segment solved from its first initial guess
+    only (SCP and polishing), as KOMO is given one initialisation: the same work. The model
+    solves every guess (the effort is the best over a fixed set of starts, issue 15), so this
+    is not its cost but the solvers' like-for-like speed. Also whether it is feasible by our
+    ruler (a first guess may fail where a later one succeeds)."""
+    from komo_problem import judge
+
+    every = scp_module.initial_guesses
+    scp_module.initial_guesses = lambda spec, collisions: itertools.islice(
+        every(spec, collisions), 1
+    )
+    try:
+        seconds, motion = ours(plan, problem)
+    finally:
+        scp_module.initial_guesses = every
+    return seconds, motion.feasible and judge(motion.trajectory, specs).feasible
 
 
 def recorded(plan, problem):
@@ -139,16 +164,19 @@ def main(n_problems: int = 6) -> None:
     )
     print(
         f"{'problem':>7} {'plan':>4} {'s':>2} {'ours ok':>7} {'ours ms':>8} "
-        f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6} {'runs':>4}"
+        f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6} {'runs':>4} "
+        f"{'1-start ok':>10} {'ms':>6} {'ratio':>6}"
     )
     rows = []
     for problem, hands, plan in plans:
         motion, specs = recorded(plan, problem)
         mine = judge(motion.trajectory, specs) if motion.feasible else None
         init = first_guesses(specs) if motion.feasible else None
-        runs, komo_runs, komo_error = [], [], ""
+        runs, single, komo_runs, komo_error = [], [], [], ""
         for _ in range(REPEATS):
             runs.append(ours(plan, problem)[0])
+            if motion.feasible:
+                single.append(ours_one_start(plan, problem, specs))
             if motion.feasible:
                 try:
                     komo_runs.append(komo(plan, problem, motion, specs, init))
@@ -171,10 +199,31 @@ def main(n_problems: int = 6) -> None:
             kt, kok, own = float("nan"), False, False
             kwhy = komo_error or "not run: our solver found no keyframes/segments to give it"
         ratio = wall / kt if ok and kok else float("nan")
-        rows.append((problem.id, hands, plan.makespan, ok, why, wall, kok, own, kwhy, kt, ratio))
+        one_ok = bool(single) and all(f for _, f in single)
+        one = min((t for t, _ in single), default=float("nan")) + share
+        one_ratio = one / kt if one_ok and kok else float("nan")
+        rows.append(
+            (
+                problem.id,
+                hands,
+                plan.makespan,
+                ok,
+                why,
+                wall,
+                kok,
+                own,
+                kwhy,
+                kt,
+                one_ok,
+                one,
+                ratio,
+                one_ratio,
+            )
+        )
         print(
             f"{problem.id:>7} {hands:>4} {plan.makespan:>2} {ok!s:>7} {wall * 1000:8.0f} "
-            f"{kok!s:>7} {own!s:>5} {kt * 1000:8.0f} {ratio:6.2f} {len(runs):>4}",
+            f"{kok!s:>7} {own!s:>5} {kt * 1000:8.0f} {ratio:6.2f} {len(runs):>4} "
+            f"{one_ok!s:>10} {one * 1000:6.0f} {one_ratio:6.2f}",
             flush=True,
         )
     summary(rows)
@@ -188,13 +237,25 @@ def summary(rows) -> None:
         f"{sum(r[6] for r in rows)} (KOMO's own flag: {sum(r[7] for r in rows)}), both {len(joint)}"
     )
     if joint:
-        ratios = [r[-1] for r in joint]
+        ratios = [r[12] for r in joint]
         median, worst = statistics.median(ratios), max(ratios)
         print(
             f"jointly feasible: median ratio ours/KOMO {median:.2f} (target <= {TARGET_MEDIAN}), "
             f"worst {worst:.2f} (target <= {TARGET_WORST}); median ms ours "
             f"{statistics.median(r[5] for r in joint) * 1000:.0f}, KOMO "
             f"{statistics.median(r[9] for r in joint) * 1000:.0f}"
+        )
+    single = [r for r in rows if r[10] and r[6]]
+    print(
+        f"one start each (the same work): ours feasible on {sum(r[10] for r in rows)}, jointly "
+        f"with KOMO {len(single)}"
+    )
+    if single:
+        ratios = [r[13] for r in single]
+        print(
+            f"  median ratio ours/KOMO {statistics.median(ratios):.2f}, worst {max(ratios):.2f}; "
+            f"median ms ours {statistics.median(r[11] for r in single) * 1000:.0f}, KOMO "
+            f"{statistics.median(r[9] for r in single) * 1000:.0f}"
         )
     for r in rows:
         if not r[3]:
