@@ -11,8 +11,9 @@ configuration's P(stable) drew on average (over every configuration of every pla
 prefixes count once per plan), how many plans change survival under the noise, and P(one hand)
 at beta = 1 of problems 4, 5 and 14 for each variant.
 
-Run: ``python benchmarks/bench_noisy.py [--problem ID ...] [--jobs N]`` (default: every
-problem, 1 job, so CPU time is the cost of the work alone).
+Run: ``python benchmarks/bench_noisy.py [--problem ID ...] [--jobs N] [--parallel]`` (default:
+every problem, 1 job, so CPU time is the cost of the work alone; ``--parallel`` runs the two
+predictions at once, which changes the wall time, not the work).
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ from __future__ import annotations
 import argparse
 import os
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 from bench_predict import predict
@@ -37,15 +39,18 @@ def cold(names: tuple[str, ...], problems: list[int], jobs: int, root: Path) -> 
     cache = root / ("cache-" + names[0])
     args = ["--variants", *names, "--jobs", str(jobs)]
     args += [a for p in problems for a in ("--problem", str(p))]
-    wall, cpu = predict(args, cache, root / ("out-" + names[0]))
-    print(f"{' + '.join(names)}: cold {wall:.1f} s wall, {cpu:.1f} s CPU")
-    return cache, cpu
+    run = predict(args, cache, root / ("out-" + names[0]))
+    print(f"{' + '.join(names)}: cold {run.wall:.1f} s wall, {run.cpu:.1f} s CPU")
+    return cache, run.cpu
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--problem", action="append", type=int, metavar="ID")
     ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument(
+        "--parallel", action="store_true", help="run the two predictions at once (same CPU times)"
+    )
     args = ap.parse_args()
     problem_set = load_problems()
     ids = args.problem or [p.id for p in problem_set.problems]
@@ -53,8 +58,11 @@ def main() -> int:
     print(f"problems: {'all 34' if len(ids) == 34 else ids}; load {os.getloadavg()[0]:.1f}")
     with tempfile.TemporaryDirectory() as tmp:
         root = Path(tmp)
-        det_cache, det_cpu = cold(DETERMINISTIC, ids, args.jobs, root)
-        noisy_cache, noisy_cpu = cold(NOISY, ids, args.jobs, root)
+        with ThreadPoolExecutor(2 if args.parallel else 1) as pool:
+            runs = [
+                pool.submit(cold, names, ids, args.jobs, root) for names in (DETERMINISTIC, NOISY)
+            ]
+            (det_cache, det_cpu), (noisy_cache, noisy_cpu) = [r.result() for r in runs]
         print(f"noisy / deterministic CPU time: {noisy_cpu / det_cpu:.2f}x (target <= 2x)")
 
         det = run_model(problems, [PRESETS[n] for n in DETERMINISTIC], cache_dir=det_cache)
