@@ -229,6 +229,16 @@ def main(n_problems: int = 6) -> None:
     summary(rows)
 
 
+def _ratios(label: str, rows, ours_ms: int, ratio: int) -> None:
+    """One summary line: median and worst ratio and median times of ``rows`` (their columns)."""
+    ratios = [r[ratio] for r in rows]
+    print(
+        f"{label} {statistics.median(ratios):.2f}, worst {max(ratios):.2f}; median ms ours "
+        f"{statistics.median(r[ours_ms] for r in rows) * 1000:.0f}, KOMO "
+        f"{statistics.median(r[9] for r in rows) * 1000:.0f}"
+    )
+
+
 def summary(rows) -> None:
     n = len(rows)
     joint = [r for r in rows if r[3] and r[6]]
@@ -237,13 +247,12 @@ def summary(rows) -> None:
         f"{sum(r[6] for r in rows)} (KOMO's own flag: {sum(r[7] for r in rows)}), both {len(joint)}"
     )
     if joint:
-        ratios = [r[12] for r in joint]
-        median, worst = statistics.median(ratios), max(ratios)
-        print(
-            f"jointly feasible: median ratio ours/KOMO {median:.2f} (target <= {TARGET_MEDIAN}), "
-            f"worst {worst:.2f} (target <= {TARGET_WORST}); median ms ours "
-            f"{statistics.median(r[5] for r in joint) * 1000:.0f}, KOMO "
-            f"{statistics.median(r[9] for r in joint) * 1000:.0f}"
+        _ratios(
+            f"jointly feasible: median ratio ours/KOMO (targets <= {TARGET_MEDIAN}, "
+            f"<= {TARGET_WORST} worst)",
+            joint,
+            ours_ms=5,
+            ratio=12,
         )
     single = [r for r in rows if r[10] and r[6]]
     print(
@@ -251,12 +260,7 @@ def summary(rows) -> None:
         f"with KOMO {len(single)}"
     )
     if single:
-        ratios = [r[13] for r in single]
-        print(
-            f"  median ratio ours/KOMO {statistics.median(ratios):.2f}, worst {max(ratios):.2f}; "
-            f"median ms ours {statistics.median(r[11] for r in single) * 1000:.0f}, KOMO "
-            f"{statistics.median(r[9] for r in single) * 1000:.0f}"
-        )
+        _ratios("  median ratio ours/KOMO", single, ours_ms=11, ratio=13)
     for r in rows:
         if not r[3]:
             print(f"  ours infeasible: problem {r[0]} {r[1]}-hand: {r[4]}")

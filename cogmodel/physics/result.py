@@ -13,8 +13,8 @@ ENERGY_FLOOR = 1e-6
 
 #: After a fall, a free block that moved less than this (m, rad) stays where it was, and a block
 #: that came to rest within this angle of lying or upright is turned exactly there. Below it
-#: lies the simulation's settling drift (a resting block creeps ~1e-4 m and ~1e-3 rad while
-#: another falls), whose digits are chaotic: a 1e-9 m shift of the scene moved them by 1e-4 and
+#: lies the simulation's settling drift (in problem 26 a block crept 0.7 mm and 4e-4 rad while
+#: another fell), whose digits are chaotic: a 1e-9 m shift of the scene moved them by 1e-4 and
 #: so flipped later grasp choices between mirror-image tilts (issue 15). A millimetre and a
 #: degree are far below what the model reads as a displacement (the scene's tolerances, 1 cm
 #: and 8 deg) and within the photos' precision (2-3 mm).
@@ -104,9 +104,9 @@ class StabilityResult:
         quarter = math.pi / 2
         poses = {}
         for name, end in self.final_poses:
-            start = scene.block(name).pose
             if name in held:
                 continue
+            start = scene.block(name).pose
             if math.hypot(end.x - start.x, end.z - start.z) < position and (
                 abs(end.angle - start.angle) < angle
             ):
