@@ -229,6 +229,36 @@ def test_segment_carries_its_effort_so_a_cached_segment_costs_nothing_more(swap_
     assert again.segment is seg and again.effort == out.effort
 
 
+def test_a_segment_solved_in_one_process_is_read_from_disk_in_another(swap_one, tmp_path):
+    """Processes share segments through the disk cache: a later one (its in-process cache
+    empty) reads the segment instead of solving it, and gets the same joints and effort."""
+    from cogmodel.cache import Cache
+    from cogmodel.geometry import trajectory
+
+    problem, plan, _ = swap_one
+    specs = []
+
+    def recording(spec):
+        specs.append(spec)
+        return trajectory.solve_segment(spec)
+
+    first = advance(initial_state(problem), plan.at(1), problem, solve=recording)
+    store = Cache(tmp_path)
+    trajectory.solve_segment.cache_clear()
+    solved = trajectory.segment_solver(store)(specs[0])
+    assert trajectory.solve_segment.cache_info().misses == 1
+    trajectory.solve_segment.cache_clear()  # "another process": nothing solved in memory
+    read = trajectory.segment_solver(Cache(tmp_path))(specs[0])
+    assert trajectory.solve_segment.cache_info().misses == 0
+    assert read is not solved and np.array_equal(read.q, solved.q)
+    assert read.effort == solved.effort == first.effort
+    # a step through the cached solver ends where the plain one does
+    again = advance(
+        initial_state(problem), plan.at(1), problem, solve=trajectory.segment_solver(store)
+    )
+    assert again.state == first.state and again.effort == first.effort
+
+
 def test_results_do_not_depend_on_the_order_plans_are_solved_in() -> None:
     """The same plan gives the same motion whatever was solved before it (reports are
     byte-for-byte reproducible only if the parallel order of plans does not matter)."""

@@ -258,8 +258,12 @@ def advance(
     moves: tuple[Move, ...],
     problem: Problem,
     settings: GeometrySettings | None = None,
+    solve: Callable[[SegmentSpec], Segment] | None = None,
 ) -> StepOutcome:
-    """Keyframes and the trajectory of one timestamp's moves (different hands, simultaneous)."""
+    """Keyframes and the trajectory of one timestamp's moves (different hands, simultaneous).
+
+    ``solve`` solves the trajectory segment: :func:`solve_segment` (None), or the same through
+    a disk cache (:func:`~cogmodel.geometry.trajectory.segment_solver`)."""
     settings = settings or GeometrySettings()
     bad = _check(state, moves)
     if bad is not None:
@@ -277,7 +281,7 @@ def advance(
         tuple(sorted(exempt)),
         settings.trajectory,
     )
-    seg = solve_segment(spec)
+    seg = (solve or solve_segment)(spec)
     if not seg.ok:
         return StepOutcome(False, seg.reason, state, seg)
     new_state = _next_state(state, moves, keyframes, arms, seg)
@@ -507,11 +511,13 @@ def execute(
     problem: Problem,
     settings: GeometrySettings | None = None,
     after: Callable[[int, MotionState], MotionState] | None = None,
+    solve: Callable[[SegmentSpec], Segment] | None = None,
 ) -> Motion:
     """Run :func:`advance` over every timestamp of the plan (stops at the first infeasible one).
 
     ``after(t, state)`` may replace the state reached at timestamp ``t`` (the model's physics
     lets a configuration that fell settle there), and the plan goes on from what it returns.
+    ``solve``: as for :func:`advance`.
     """
     state = initial_state(problem)
     names = problem.initial.names
@@ -522,7 +528,7 @@ def execute(
     effort = work = seconds = 0.0
     reason, failed = "", None
     for t in range(1, plan.makespan + 1):
-        out = advance(state, plan.at(t), problem, settings)
+        out = advance(state, plan.at(t), problem, settings, solve)
         if out.segment is not None:
             seconds += out.segment.solve_seconds
         if not out.feasible:

@@ -24,6 +24,7 @@ import joblib
 from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
 from cogmodel.geometry.motion import Motion
+from cogmodel.geometry.trajectory import segment_solver
 from cogmodel.model.choice import SolutionCosts, VariantPredictions
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Execution, PlanSet
@@ -250,10 +251,12 @@ class ModelRun:
         self, problem: Problem, outcome: PlanOutcome, execution: Execution
     ) -> Motion:
         """:func:`~cogmodel.model.rollout.executed_motion`, kept in the run's cache: a report's
-        plan drawings would otherwise re-solve their trajectories in every warm run."""
+        plan drawings would otherwise re-solve their trajectories in every warm run (and cold,
+        they read the segments the rollout left there)."""
         key = content_key("motion", (problem, outcome, execution), rollout_code())
         return self.cache.get_or_compute_key(
-            key, lambda: executed_motion(problem, outcome, execution)
+            key,
+            lambda: executed_motion(problem, outcome, execution, segment_solver(self.cache)),
         )
 
     def variant(self, name: str) -> Variant:

@@ -36,10 +36,14 @@ others, keyed by the timestamp's node.
 Plans of one problem share prefixes, so one :class:`Rollouts` per problem memoises geometric
 steps and physics checks per node of the plans' prefix tree, in memory and in the disk cache:
 each distinct segment and configuration is computed once for all plans, plan sets and variants.
+Trajectory segments also go to the disk cache by their own content
+(:func:`~cogmodel.geometry.trajectory.segment_solver`): plans that reach one state by different
+move orders share them, in any process and any run with the same geometry.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
@@ -54,6 +58,7 @@ from cogmodel.geometry.motion import (
     lifted,
     with_scene,
 )
+from cogmodel.geometry.trajectory import Segment, SegmentSpec, segment_solver
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
 from cogmodel.physics import PerceivedStability, StabilityResult, displaced
@@ -180,6 +185,7 @@ class Rollouts:
         self.cache = cache
         self._worlds: dict[FixRule, World] = {}
         self._base = content_key("rollout", problem, rollout_code())
+        self._solve = segment_solver(cache)
         self._steps: dict[tuple[Body, Node], StepOutcome] = {}
         self._checks: dict[tuple[Body, Physics, Node], Check] = {}
         self._lifts: dict[tuple[Body, Physics, Node], Check] = {}
@@ -274,7 +280,9 @@ class Rollouts:
             # The trajectory itself is not kept: only its end state and effort matter here.
             self._steps[body, node] = self.cache.get_or_compute_key(
                 self._key("geometry-step", body.robot, body.geometry, node),
-                lambda: replace(advance(state, moves, self.problem, body.geometry), segment=None),
+                lambda: replace(
+                    advance(state, moves, self.problem, body.geometry, self._solve), segment=None
+                ),
             )
         return self._steps[body, node]
 
@@ -321,12 +329,18 @@ def _judge(physics: Physics, state: MotionState, resume: MotionState) -> Check:
     return Check(True, with_scene(resume, settled), verdict, moved, perceived)
 
 
-def executed_motion(problem: Problem, outcome: PlanOutcome, execution: Execution) -> Motion:
+def executed_motion(
+    problem: Problem,
+    outcome: PlanOutcome,
+    execution: Execution,
+    solve: Callable[[SegmentSpec], Segment] | None = None,
+) -> Motion:
     """The motion behind ``outcome``, as the rollout executed it: the hand assignment it used
     (the mirror image if ``outcome.mirrored``), its body's settings, and the configurations
     that fell settled by its physics before the plan went on (a lifted-load configuration
     that fell at timestamp t: settled at the end of t - 1). A plan executed without geometry
-    (the symbolic variants) is drawn on the default :class:`Body`."""
+    (the symbolic variants) is drawn on the default :class:`Body`. ``solve``: as for
+    :func:`~cogmodel.geometry.motion.advance` (the rollout's segments, if it kept them)."""
     plan = mirrored(outcome.plan) if outcome.mirrored else outcome.plan
     body = execution.body or Body()
     physics = execution.physics
@@ -342,4 +356,4 @@ def executed_motion(problem: Problem, outcome: PlanOutcome, execution: Execution
             state = with_scene(state, verdict.settled_scene(up.scene, up.held))
         return state
 
-    return execute(plan, problem, body.geometry, settle)
+    return execute(plan, problem, body.geometry, settle, solve)

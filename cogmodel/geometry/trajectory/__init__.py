@@ -55,7 +55,8 @@ least effort, ties within ``scp.EFFORT_TIE`` going to the guess tried first. Onl
 guess fails is the segment infeasible, with the first guess's reason. Programs are stated in
 cvxpy and built once per structure (moving arms, collision rows, waypoints) as a fixed sparsity
 pattern that each iteration fills from numpy (the same data cvxpy would give Clarabel); whole
-segments are cached by their (hashable) inputs, with their effort and work.
+segments are cached by their (hashable) inputs, with their effort and work, in the process
+and, through :func:`segment_solver`, in the disk cache.
 
 Modules: :mod:`.segment` (settings, inputs and result of a segment), :mod:`.program` (the QP
 template), :mod:`.arm_path` (kinematics of an iterate), :mod:`.contacts` (what touches what at
@@ -63,7 +64,14 @@ the ends), :mod:`.constraints` (collision rows and violations), :mod:`.guesses` 
 guesses) and :mod:`.scp` (the SCP loop and :func:`solve_segment`).
 """
 
-from cogmodel.geometry.trajectory.scp import solve_segment
+from cogmodel.geometry.trajectory.scp import segment_solver, solve_segment
 from cogmodel.geometry.trajectory.segment import ArmMotion, Segment, SegmentSpec, TrajectorySettings
 
-__all__ = ["ArmMotion", "Segment", "SegmentSpec", "TrajectorySettings", "solve_segment"]
+__all__ = [
+    "ArmMotion",
+    "Segment",
+    "SegmentSpec",
+    "TrajectorySettings",
+    "segment_solver",
+    "solve_segment",
+]

@@ -4,10 +4,12 @@ merit and trust region, and the second-order correction of each QP solution."""
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from functools import cache, lru_cache
 
 import numpy as np
 
+from cogmodel.cache import Cache, code_fingerprint, content_key
 from cogmodel.geometry.effort import trajectory_effort
 from cogmodel.geometry.frames import compose, planar_hand
 from cogmodel.geometry.robot import ARMS, robot
@@ -78,6 +80,21 @@ def solve_segment(spec: SegmentSpec) -> Segment:
         return _segment(spec, best[1], True, "", best[2], time.perf_counter() - t0)
     reason, Q, it = first
     return _segment(spec, Q, False, reason, it, time.perf_counter() - t0)
+
+
+def segment_solver(store: Cache) -> Callable[[SegmentSpec], Segment]:
+    """:func:`solve_segment` through the disk cache ``store``, keyed by the segment's content and
+    the geometry's code only: processes share the segments they solve (a problem's tasks on
+    different workers meet segments that plans reaching one state by different move orders
+    share), and so do runs whose physics or plan sets differ (the specification curve's
+    thresholds and Fix rules), while a change to the geometry starts afresh."""
+    code = code_fingerprint("cogmodel.geometry", "cogmodel.scene")
+
+    def solve(spec: SegmentSpec) -> Segment:
+        key = content_key("segment", spec, code)
+        return store.get_or_compute_key(key, lambda: solve_segment(spec))
+
+    return solve
 
 
 def _effort(spec: SegmentSpec, Q: np.ndarray) -> float:
