@@ -37,6 +37,7 @@ import itertools
 import statistics
 import sys
 import time
+from typing import NamedTuple
 
 from cogmodel.geometry import execute
 from cogmodel.geometry import ik as ik_module
@@ -54,6 +55,26 @@ REPEATS = 5
 SLOW_PLAN = 15.0
 #: Targets on the jointly feasible plans (issue 18): median and worst ratio ours/KOMO.
 TARGET_MEDIAN, TARGET_WORST = 0.5, 1.0
+
+
+class Row(NamedTuple):
+    """One plan's figures: ours (the model's cost: every start solved and polished), KOMO's,
+    and ours with one start per segment (the same work as KOMO's one initialisation)."""
+
+    problem: int
+    hands: int
+    makespan: int
+    ok: bool  # ours feasible by our 1 mm ruler
+    why: str
+    ours_s: float
+    komo_ok: bool  # KOMO feasible by the same ruler
+    komo_own: bool  # KOMO's own feasibility flag
+    komo_why: str
+    komo_s: float
+    one_ok: bool
+    one_s: float
+    ratio: float  # ours_s / komo_s on jointly feasible plans, else nan
+    one_ratio: float  # one_s / komo_s likewise
 
 
 def ours(plan, problem) -> tuple[float, object]:
@@ -167,7 +188,7 @@ def main(n_problems: int = 6) -> None:
         f"{'komo ok':>7} {'(own)':>5} {'komo ms':>8} {'ratio':>6} {'runs':>4} "
         f"{'1-start ok':>10} {'ms':>6} {'ratio':>6}"
     )
-    rows = []
+    rows: list[Row] = []
     for problem, hands, plan in plans:
         motion, specs = recorded(plan, problem)
         mine = judge(motion.trajectory, specs) if motion.feasible else None
@@ -203,7 +224,7 @@ def main(n_problems: int = 6) -> None:
         one = min((t for t, _ in single), default=float("nan")) + share
         one_ratio = one / kt if one_ok and kok else float("nan")
         rows.append(
-            (
+            Row(
                 problem.id,
                 hands,
                 plan.makespan,
@@ -229,44 +250,46 @@ def main(n_problems: int = 6) -> None:
     summary(rows)
 
 
-def _ratios(label: str, rows, ours_ms: int, ratio: int) -> None:
-    """One summary line: median and worst ratio and median times of ``rows`` (their columns)."""
-    ratios = [r[ratio] for r in rows]
+def _ratios(label: str, rows: list[Row], ours: str, ratio: str) -> None:
+    """One summary line: median and worst of the ``ratio`` column of ``rows``, and the median
+    times of their ``ours`` column and of KOMO."""
+    ratios = [getattr(r, ratio) for r in rows]
     print(
         f"{label} {statistics.median(ratios):.2f}, worst {max(ratios):.2f}; median ms ours "
-        f"{statistics.median(r[ours_ms] for r in rows) * 1000:.0f}, KOMO "
-        f"{statistics.median(r[9] for r in rows) * 1000:.0f}"
+        f"{statistics.median(getattr(r, ours) for r in rows) * 1000:.0f}, KOMO "
+        f"{statistics.median(r.komo_s for r in rows) * 1000:.0f}"
     )
 
 
-def summary(rows) -> None:
+def summary(rows: list[Row]) -> None:
     n = len(rows)
-    joint = [r for r in rows if r[3] and r[6]]
+    joint = [r for r in rows if r.ok and r.komo_ok]
     print(
-        f"plans: {n}; feasible by our ruler (1 mm): ours {sum(r[3] for r in rows)}, KOMO "
-        f"{sum(r[6] for r in rows)} (KOMO's own flag: {sum(r[7] for r in rows)}), both {len(joint)}"
+        f"plans: {n}; feasible by our ruler (1 mm): ours {sum(r.ok for r in rows)}, KOMO "
+        f"{sum(r.komo_ok for r in rows)} (KOMO's own flag: {sum(r.komo_own for r in rows)}), "
+        f"both {len(joint)}"
     )
     if joint:
         _ratios(
             f"jointly feasible: median ratio ours/KOMO (targets <= {TARGET_MEDIAN}, "
             f"<= {TARGET_WORST} worst)",
             joint,
-            ours_ms=5,
-            ratio=12,
+            ours="ours_s",
+            ratio="ratio",
         )
-    single = [r for r in rows if r[10] and r[6]]
+    single = [r for r in rows if r.one_ok and r.komo_ok]
     print(
-        f"one start each (the same work): ours feasible on {sum(r[10] for r in rows)}, jointly "
-        f"with KOMO {len(single)}"
+        f"one start each (the same work): ours feasible on {sum(r.one_ok for r in rows)}, "
+        f"jointly with KOMO {len(single)}"
     )
     if single:
-        _ratios("  median ratio ours/KOMO", single, ours_ms=11, ratio=13)
+        _ratios("  median ratio ours/KOMO", single, ours="one_s", ratio="one_ratio")
     for r in rows:
-        if not r[3]:
-            print(f"  ours infeasible: problem {r[0]} {r[1]}-hand: {r[4]}")
+        if not r.ok:
+            print(f"  ours infeasible: problem {r.problem} {r.hands}-hand: {r.why}")
     for r in rows:
-        if not r[6]:
-            print(f"  KOMO infeasible: problem {r[0]} {r[1]}-hand: {r[8]}")
+        if not r.komo_ok:
+            print(f"  KOMO infeasible: problem {r.problem} {r.hands}-hand: {r.komo_why}")
 
 
 if __name__ == "__main__":
