@@ -352,6 +352,27 @@ class Multiverse:
             )
         return out
 
+    def by_choice(self) -> list[tuple[str, object, dict[str, tuple[int, int, int]]]]:
+        """Which choices a claim hinges on: per option of every open choice that the run
+        varied, and per claim, (holds, specifications, predict alike) over the specifications
+        with that option (a threshold is counted only with physics: never read without)."""
+        out = []
+        for name, options in CHOICES.items():
+            ran = [o for o in options if any(_shows(s, name, o) for s in self.specifications)]
+            if len(ran) < 2:
+                continue
+            for option in ran:
+                cells = {}
+                for claim in CLAIMS:
+                    mine = [
+                        c for c in self.claims if c.claim == claim and _shows(c.spec, name, option)
+                    ]
+                    if mine:
+                        k = sum(c.holds for c in mine)
+                        cells[claim.name] = (k, len(mine), sum(c.identical for c in mine))
+                out.append((name, option, cells))
+        return out
+
     def sentences(self) -> list[str]:
         """One sentence per claim: in how many specifications it holds, and at p < .05."""
         out = []
@@ -565,7 +586,9 @@ def markdown(result: Multiverse, command: str = "") -> str:
         ]
     for name, ids in result.run.unsolved.items():
         lines += [f"- `{name}`: no surviving solution for problem(s) {', '.join(map(str, ids))}"]
-    lines += ["", f"![specification curve]({FIGURE})", "", "## Every specification", ""]
+    lines += ["", f"![specification curve]({FIGURE})", ""]
+    lines += _by_choice_table(result)
+    lines += ["## Every specification", ""]
     header = ["specification", *(c.name for c in CLAIMS)]
     lines += ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     by = {(c.spec, c.claim): c for c in result.claims}
@@ -576,6 +599,31 @@ def markdown(result: Multiverse, command: str = "") -> str:
             cells.append("" if c is None else f"{_format(c.difference)} (p {c.p:.3f})")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
+
+
+def _by_choice_table(result: Multiverse) -> list[str]:
+    """The "By choice" section: each claim's count of holding specifications per option of
+    every choice the run varied (empty when it varied none)."""
+    rows = result.by_choice()
+    if not rows:
+        return []
+    names = [c.name for c in CLAIMS if any(c.name in cells for _, _, cells in rows)]
+    lines = [
+        "## By choice",
+        "",
+        "In how many of the specifications with each option a claim holds (in parentheses: "
+        "those where the two variants predict alike, which never count as holding).",
+        "",
+        "| choice | " + " | ".join(names) + " |",
+        "|" + "---|" * (len(names) + 1),
+    ]
+    for name, option, cells in rows:
+        texts = []
+        for claim in names:
+            k, n, alike = cells.get(claim, (0, 0, 0))
+            texts.append(f"{k} of {n}" + (f" ({alike})" if alike else "") if n else "")
+        lines.append(f"| `{name}` = {option} | " + " | ".join(texts) + " |")
+    return [*lines, ""]
 
 
 def _shows(spec: Specification, name: str, option: object) -> bool:

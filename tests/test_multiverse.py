@@ -113,6 +113,7 @@ def test_quick_multiverse_end_to_end(experiment, monkeypatch):
         assert f"{claim.name} (`{'online' if claim.role == 2 else 'lab'}`): holds in " in report
     assert f"of {n_specs} specifications" in report
     assert all(f"`{s.label}`" in report for s in mv.QUICK)  # every specification reported
+    assert "## By choice" in report and "| `physics` = dart |" in report
     assert (out / "fig_specifications.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # a second run reads every fit from the cache (fitting would fail) and writes the same table
     csv = (out / "specifications.csv").read_bytes()
@@ -152,3 +153,27 @@ def test_a_bad_only_is_one_line_before_computing(experiment, capsys, only, messa
     err = capsys.readouterr().err.strip()
     assert err.startswith("cogmodel: error: --only") and message in err and "\n" not in err
     assert not (tmp / "out").exists() and not (tmp / "cache").exists()
+
+
+def test_the_by_choice_counts_split_each_claim_by_the_options_the_run_varied():
+    a = mv.Specification(physics="dart", threshold=0.05)
+    b = mv.Specification(physics="dart", threshold=0.1)
+    none = mv.Specification(physics="none")
+    claim = mv.CLAIMS[0]
+
+    def result(spec, difference, identical=False):
+        return mv.ClaimResult(claim, "online", spec, difference, difference, 0.5, identical)
+
+    claims = (result(a, 0.1), result(b, -0.1), result(none, 0.0, identical=True))
+    run = mv.Multiverse((a, b, none), {}, claims, None, 10, 0, {})
+    rows = {(name, option): cells[claim.name] for name, option, cells in run.by_choice()}
+    # only the choices the run varied; a threshold is counted only where physics reads it
+    assert rows == {
+        ("physics", "none"): (0, 1, 1),
+        ("physics", "dart"): (1, 2, 0),
+        ("threshold", 0.05): (1, 1, 0),
+        ("threshold", 0.1): (0, 1, 0),
+    }
+    table = "\n".join(mv._by_choice_table(run))
+    assert "| `physics` = none | 0 of 1 (1) |" in table
+    assert "| `threshold` = 0.05 | 1 of 1 |" in table
