@@ -635,7 +635,7 @@ def _shows(spec: Specification, name: str, option: object) -> bool:
 
 
 def figure(result: Multiverse):  # -> matplotlib Figure
-    """The specification curve per claim: sorted differences in r (filled: p < .05) above the
+    """The specification curve per claim: sorted differences in r (black: p < .05) above the
     indicators of each specification's choices, as in Simonsohn et al. (2020), Fig. 2."""
     import matplotlib
 
@@ -662,8 +662,9 @@ def figure(result: Multiverse):  # -> matplotlib Figure
         sig = np.array([r.p < 0.05 for r in mine])
         top, bottom = axes[0, j], axes[1, j]
         top.axhline(0.0, color="grey", lw=0.8)
-        top.scatter(x[sig], d[sig], s=12, color="black", label="p < .05")
-        top.scatter(x[~sig], d[~sig], s=12, facecolors="none", edgecolors="black", label="p ≥ .05")
+        # grey beneath black: hundreds of open circles overlapping read as filled ones
+        top.scatter(x[~sig], d[~sig], s=8, color="0.65", lw=0, label="p ≥ .05")
+        top.scatter(x[sig], d[sig], s=10, color="black", lw=0, label="p < .05")
         top.set_title(claim.name, fontsize=9)
         top.set_xticks([])
         if j == 0:
