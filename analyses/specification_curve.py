@@ -5,7 +5,8 @@
 
 Runs the grid of :mod:`cogmodel.multiverse` (the paper's four variants under every combination of
 Fix rule, plan-set bound, choice rule, temperature, lapse, physics and stability threshold) with
-the options of `cogmodel multiverse`, and prints one sentence per claim. It writes nothing unless
+the options of `cogmodel multiverse`, and prints one sentence per claim and each claim's count
+per option of the choices the run varied ("By choice"). It writes nothing unless
 ``--out`` is given; then it is `cogmodel multiverse` (specifications.csv, specifications.md and
 fig_specifications.png in that folder).
 """
@@ -29,6 +30,12 @@ def main() -> int:
     print(f"{len(specs)} specifications, {args.samples} bootstrap samples, seed {args.seed}:")
     for sentence in result.sentences():
         print(f"  {sentence}")
+    rows = result.by_choice()
+    if rows:
+        print("by choice (holds / specifications with the option):")
+    for name, option, cells in rows:
+        counts = "; ".join(f"{claim}: {k}/{n}" for claim, (k, n, _) in cells.items())
+        print(f"  {name} = {option}: {counts}")
     return 0
 
 
