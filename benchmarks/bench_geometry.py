@@ -198,7 +198,6 @@ def main(n_problems: int = 6) -> None:
             runs.append(ours(plan, problem)[0])
             if motion.feasible:
                 single.append(ours_one_start(plan, problem, specs))
-            if motion.feasible:
                 try:
                     komo_runs.append(komo(plan, problem, motion, specs, init))
                 except Exception as exc:  # KOMO's failure is data for this row
