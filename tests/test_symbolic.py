@@ -14,6 +14,7 @@ from cogmodel.symbolic import (
     FIXED,
     HANDS,
     Budget,
+    Held,
     Move,
     PlanningError,
     Resting,
@@ -25,6 +26,7 @@ from cogmodel.symbolic import (
     legal_moves,
     linearize,
     mirrored,
+    replay,
     schedule,
     shortest_length,
     solve,
@@ -185,6 +187,34 @@ def test_placing_onto_a_block_the_other_hands_grasp_knocks_is_strict(
     plan = schedule(w, [grasp("Y", R), place("Q", "table", L), first, second])
     assert times(plan)[2:] == [(2, str(first)), (3, str(second))]
     assert linearize(w, plan)[2:] == [first, second]
+
+
+@pytest.mark.parametrize("hands", [(L, R), (R, L)])
+@pytest.mark.parametrize("y_listed_first", [True, False])
+def test_a_timestamp_is_read_as_the_plan_meant_whichever_hand_makes_which_move(
+    hands: tuple[str, str], y_listed_first: bool
+) -> None:
+    """Grasp(Y) from under bridge B beside Grasp(B): taken Y first, pulling the pier would
+    disturb B; the plan means B held while Y leaves it. Every listing and hand assignment reads
+    it so (found by bound-4 plans of problem 26 whose mirror images no longer replayed after a
+    fall, which stopped `cogmodel multiverse`)."""
+    initial = Scene(
+        "bridge",
+        (
+            Block("Y", "grey", Pose(-0.03, 0.05)),
+            Block("R", "grey", Pose(0.03, 0.05)),
+            Block("B", "grey", Pose(0.0, 0.125, math.pi / 2)),
+        ),
+    )
+    xs = {"Y": -0.125, "R": 0.0, "B": 0.125}
+    target = Scene("apart", tuple(Block(n, "grey", Pose(x, 0.05)) for n, x in xs.items()))
+    w = world_from_scene(initial, target)
+    assert set(w.start[w.index["B"]].supports) == {"R", "Y"}
+    moves = [grasp("Y", hands[0]), grasp("B", hands[1])]
+    state, failure = replay(w, w.start, [moves if y_listed_first else moves[::-1]])
+    assert failure is None
+    assert state[w.index["B"]] == Held(w.hands.index(hands[1]), Status.INITIAL)
+    assert state[w.index["Y"]] == Held(w.hands.index(hands[0]), Status.INITIAL)
 
 
 def test_sequences_differing_in_simultaneous_order_are_the_same_solution() -> None:

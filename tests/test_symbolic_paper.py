@@ -10,7 +10,16 @@ import pytest
 from cogmodel.cli import main
 from cogmodel.model.parts import PlanSet
 from cogmodel.scene import DEFAULT_PROBLEMS, load_problems
-from cogmodel.symbolic import FIXED, Budget, shortest_length, solve, world
+from cogmodel.symbolic import (
+    FIXED,
+    Budget,
+    is_goal,
+    mirrored,
+    replay,
+    shortest_length,
+    solve,
+    world,
+)
 
 pytestmark = pytest.mark.skipif(not DEFAULT_PROBLEMS.exists(), reason="no problems/paper.toml")
 
@@ -117,3 +126,18 @@ PLAN_SET_DIGESTS = {
 @pytest.mark.parametrize("fix_rule", ["final", pytest.param("relative", marks=pytest.mark.slow)])
 def test_the_enumeration_gives_the_same_plan_sets(problems, fix_rule: str) -> None:
     assert plan_set_digest(problems, fix_rule) == PLAN_SET_DIGESTS[fix_rule]
+
+
+@pytest.mark.parametrize("fix_rule", ["final", "relative"])
+@pytest.mark.parametrize("pid", [8, 26])
+def test_every_plan_and_its_mirror_image_replays_to_the_goal(problems, pid, fix_rule) -> None:
+    """A plan's timestamps replayed from the start (as the rollout does after a fall) apply
+    with either hand assignment. Problems 8 (two blocks leaning on each other, grasped at once)
+    and 26 (a bridge and its pier grasped at once) have bound-4 plans that a replay taking
+    each timestamp's first applying order refused, which stopped `cogmodel multiverse`."""
+    p = next(p for p in problems if p.id == pid)
+    w = world(p, fix_rule=fix_rule)
+    for plan in solve(p, "all", fix_rule=fix_rule, max_extra_moves=4).plans:
+        for q in (plan, mirrored(plan)):
+            end, failure = replay(w, w.start, [q.at(t) for t in range(1, q.makespan + 1)])
+            assert failure is None and is_goal(end), (q, failure)

@@ -65,7 +65,7 @@ from cogmodel.physics import PerceivedStability, StabilityResult, displaced
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
-from cogmodel.symbolic.schedule import apply_timestamp, mirrored
+from cogmodel.symbolic.schedule import mirrored, replay
 from cogmodel.symbolic.state import Fixed, held_by, is_goal, steadied_by
 from cogmodel.symbolic.world import World, world, world_from_scene
 
@@ -95,11 +95,10 @@ def rest_of_plan_fails(
     failure, since Fix is final. ``w`` is the problem's world, if the caller has it already.
     """
     w = w or world(problem)
-    state = w.start
-    for k in range(1, t + 1):
-        state, reason = apply_timestamp(w, state, plan.at(k))
-        if reason is not None:
-            raise ValueError(f"problem {problem.id}: the plan does not apply at t={k}: {reason}")
+    state, failure = replay(w, w.start, [plan.at(k) for k in range(1, t + 1)])
+    if failure is not None:
+        k, reason = failure
+        raise ValueError(f"problem {problem.id}: the plan does not apply at t={k}: {reason}")
     held = {h: w.names[i] for k, h in enumerate(w.hands) if (i := held_by(state, k)) is not None}
     steadied = {
         h: w.names[i] for k, h in enumerate(w.hands) if (i := steadied_by(state, k)) is not None
@@ -118,11 +117,10 @@ def rest_of_plan_fails(
         )
     except CogmodelError as exc:
         return str(exc)
-    state = w2.start
-    for k in range(t + 1, plan.makespan + 1):
-        state, reason = apply_timestamp(w2, state, plan.at(k))
-        if reason is not None:
-            return f"then at t={k} {reason}"
+    state, failure = replay(w2, w2.start, [plan.at(k) for k in range(t + 1, plan.makespan + 1)])
+    if failure is not None:
+        k, reason = failure
+        return f"then at t={t + k} {reason}"
     return None if is_goal(state) else "the plan ends short of the target"
 
 

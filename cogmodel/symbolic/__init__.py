@@ -11,11 +11,11 @@ from cogmodel.symbolic.plan import Move, Plan, Step
 from cogmodel.symbolic.rules import applicable, apply, legal_moves, why_not
 from cogmodel.symbolic.schedule import (
     Scheduler,
-    apply_timestamp,
     canonical,
     linearize,
     mirrored,
     relabel,
+    replay,
     schedule,
 )
 from cogmodel.symbolic.search import (
@@ -53,7 +53,6 @@ __all__ = [
     "World",
     "applicable",
     "apply",
-    "apply_timestamp",
     "canonical",
     "enumerate_solutions",
     "is_goal",
@@ -62,6 +61,7 @@ __all__ = [
     "mcts_solutions",
     "mirrored",
     "relabel",
+    "replay",
     "schedule",
     "shortest_length",
     "solve",

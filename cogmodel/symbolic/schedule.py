@@ -35,7 +35,7 @@ so every one-hand solution uses ``handL``. :func:`mirrored` (or :func:`relabel`)
 from __future__ import annotations
 
 import itertools
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable, Mapping, Sequence
 
 from cogmodel.scene import TABLE
 from cogmodel.symbolic.names import HANDS
@@ -148,6 +148,35 @@ def schedule(w: World, moves: Iterable[Move]) -> Plan:
     return scheduler.plan()
 
 
+def _orders(
+    w: World, state: State, moves: tuple[Move, ...]
+) -> tuple[list[tuple[tuple[Move, ...], State, bool]], str | None]:
+    """Every order in which a timestamp's concurrent moves all apply one at a time from
+    ``state``: (the order, the state after it, whether it is faithful -- reproduces the moves'
+    passengers and disturbs no block another move of the timestamp handles), in permutation
+    order; and why the first order fails (None if every order applies)."""
+    handled = {b for m in moves for b in (m.obj, *m.carried)}
+    found: list[tuple[tuple[Move, ...], State, bool]] = []
+    first_reason: str | None = None
+    for order in itertools.permutations(moves):
+        trial, faithful, reason = state, True, None
+        for move in order:
+            why = why_not(w, trial, move)
+            if why is not None:
+                reason = f"{move} fails: {why}"
+                break
+            after, full = apply_unchecked(w, trial, move)
+            own = {move.obj, *full.carried}
+            changed = {w.names[j] for j in range(len(after)) if after[j] != trial[j]}
+            faithful &= full.carried == move.carried and not (changed - own) & handled
+            trial = after
+        if reason is None:
+            found.append((order, trial, faithful))
+        else:
+            first_reason = first_reason or reason
+    return found, first_reason
+
+
 def timestamp_order(
     w: World, state: State, moves: Iterable[Move], prefer_faithful: bool = False
 ) -> tuple[tuple[Move, ...] | None, State, str | None]:
@@ -159,41 +188,51 @@ def timestamp_order(
     another move of the timestamp handles (Grasp(B) off a bridge pier before Grasp(pier)) is
     taken before it. Returns (the order, the state after it, None), or, when no order applies,
     (None, ``state``, why the first order fails)."""
-    moves = tuple(moves)
-    handled = {b for m in moves for b in (m.obj, *m.carried)}
-    first: tuple[tuple[Move, ...], State] | None = None
-    first_reason: str | None = None
-    for order in itertools.permutations(moves):
-        trial, faithful, reason = state, True, None
-        for move in order:
-            why = why_not(w, trial, move)
-            if why is not None:
-                reason = f"{move} fails: {why}"
-                break
-            after, full = apply_unchecked(w, trial, move)
-            if prefer_faithful:
-                own = {move.obj, *full.carried}
-                changed = {w.names[j] for j in range(len(after)) if after[j] != trial[j]}
-                faithful &= full.carried == move.carried and not (changed - own) & handled
-            trial = after
-        if reason is not None:
-            first_reason = first_reason or reason
-            continue
-        if faithful or not prefer_faithful:
-            return order, trial, None
-        if first is None:
-            first = (order, trial)
-    if first is not None:
-        return first[0], first[1], None
-    return None, state, first_reason
+    found, reason = _orders(w, state, tuple(moves))
+    if not found:
+        return None, state, reason
+    if prefer_faithful:
+        found = sorted(found, key=lambda f: not f[2])  # stable: faithful first
+    order, after, _ = found[0]
+    return order, after, None
 
 
-def apply_timestamp(w: World, state: State, moves: Iterable[Move]) -> tuple[State, str | None]:
-    """The state after one timestamp's concurrent moves, taken in the first order in which each
-    applies (see :func:`timestamp_order`); if none does, ``state`` and why the first order
-    fails."""
-    _, after, reason = timestamp_order(w, state, moves)
-    return after, reason
+def replay(
+    w: World, state: State, timestamps: Sequence[Iterable[Move]]
+) -> tuple[State, tuple[int, str] | None]:
+    """The state after a plan's timestamps (``timestamps[0]`` taken as t = 1) in a reading in
+    which every one applies, or (``state``, (t, why)) where the first reading tried fails, if
+    none does.
+
+    A reading is one order per timestamp (:func:`timestamp_order`'s orders, faithful ones
+    first), and the plan applies if some reading does, as the planner found it: one order can
+    leave another state than the next. Two hands grasping blocks that lean on each other (the
+    schedule lets them, each catching the other's block) are, taken one at a time, one held and
+    the other disturbed; only the reading that disturbs the block the plan no longer needs at
+    its pose lets a later Fix apply. Whether the end is the goal does not depend on the reading
+    (the same Fix moves applied). Every reading is tried, so a plan and its mirror image
+    (:func:`mirrored`) apply alike."""
+    steps = [tuple(sorted(moves, key=lambda m: (m.obj, m.kind))) for moves in timestamps]
+    failed: dict[tuple[int, State], tuple[int, str]] = {}
+
+    def walk(k: int, state: State) -> tuple[State, tuple[int, str] | None]:
+        if k == len(steps):
+            return state, None
+        if (k, state) in failed:
+            return state, failed[k, state]
+        found, reason = _orders(w, state, steps[k])
+        first = None if found else (k + 1, str(reason))
+        for _, after, _ in sorted(found, key=lambda f: not f[2]):
+            end, why = walk(k + 1, after)
+            if why is None:
+                return end, None
+            first = first or why
+        assert first is not None
+        failed[k, state] = first
+        return state, first
+
+    end, why = walk(0, state)
+    return (end, None) if why is None else (state, why)
 
 
 def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
