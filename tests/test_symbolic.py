@@ -211,8 +211,9 @@ def test_a_timestamp_is_read_as_the_plan_meant_whichever_hand_makes_which_move(
     w = world_from_scene(initial, target)
     assert set(w.start[w.index["B"]].supports) == {"R", "Y"}
     moves = [grasp("Y", hands[0]), grasp("B", hands[1])]
-    state, failure = replay(w, w.start, [moves if y_listed_first else moves[::-1]])
-    assert failure is None
+    done = replay(w, w.start, [moves if y_listed_first else moves[::-1]])
+    assert done.failure is None
+    state = done.state
     assert state[w.index["B"]] == Held(w.hands.index(hands[1]), Status.INITIAL)
     assert state[w.index["Y"]] == Held(w.hands.index(hands[0]), Status.INITIAL)
 

@@ -16,6 +16,7 @@ from cogmodel.symbolic import (
     is_goal,
     mirrored,
     replay,
+    schedule,
     shortest_length,
     solve,
     world,
@@ -139,5 +140,6 @@ def test_every_plan_and_its_mirror_image_replays_to_the_goal(problems, pid, fix_
     w = world(p, fix_rule=fix_rule)
     for plan in solve(p, "all", fix_rule=fix_rule, max_extra_moves=4).plans:
         for q in (plan, mirrored(plan)):
-            end, failure = replay(w, w.start, [q.at(t) for t in range(1, q.makespan + 1)])
-            assert failure is None and is_goal(end), (q, failure)
+            done = replay(w, w.start, [q.at(t) for t in range(1, q.makespan + 1)])
+            assert done.failure is None and is_goal(done.state), (q, done.failure)
+            assert schedule(w, done.moves) == q

@@ -95,10 +95,11 @@ def rest_of_plan_fails(
     failure, since Fix is final. ``w`` is the problem's world, if the caller has it already.
     """
     w = w or world(problem)
-    state, failure = replay(w, w.start, [plan.at(k) for k in range(1, t + 1)])
-    if failure is not None:
-        k, reason = failure
+    done = replay(w, w.start, [plan.at(k) for k in range(1, t + 1)])
+    if done.failure is not None:
+        k, reason = done.failure
         raise ValueError(f"problem {problem.id}: the plan does not apply at t={k}: {reason}")
+    state = done.state
     held = {h: w.names[i] for k, h in enumerate(w.hands) if (i := held_by(state, k)) is not None}
     steadied = {
         h: w.names[i] for k, h in enumerate(w.hands) if (i := steadied_by(state, k)) is not None
@@ -117,11 +118,11 @@ def rest_of_plan_fails(
         )
     except CogmodelError as exc:
         return str(exc)
-    state, failure = replay(w2, w2.start, [plan.at(k) for k in range(t + 1, plan.makespan + 1)])
-    if failure is not None:
-        k, reason = failure
+    rest = replay(w2, w2.start, [plan.at(k) for k in range(t + 1, plan.makespan + 1)])
+    if rest.failure is not None:
+        k, reason = rest.failure
         return f"then at t={t + k} {reason}"
-    return None if is_goal(state) else "the plan ends short of the target"
+    return None if is_goal(rest.state) else "the plan ends short of the target"
 
 
 @dataclass(frozen=True)

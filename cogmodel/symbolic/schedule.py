@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import itertools
 from collections.abc import Iterable, Mapping, Sequence
+from dataclasses import dataclass
 
 from cogmodel.scene import TABLE
 from cogmodel.symbolic.names import HANDS
@@ -152,9 +153,10 @@ def _orders(
     w: World, state: State, moves: tuple[Move, ...]
 ) -> tuple[list[tuple[tuple[Move, ...], State, bool]], str | None]:
     """Every order in which a timestamp's concurrent moves all apply one at a time from
-    ``state``: (the order, the state after it, whether it is faithful -- reproduces the moves'
-    passengers and disturbs no block another move of the timestamp handles), in permutation
-    order; and why the first order fails (None if every order applies)."""
+    ``state`` (concurrent moves can enable each other: Fix(Y, B) before Fix(R, Y) in Fig. 3B):
+    (the order, the state after it, whether it is faithful -- reproduces the moves' passengers
+    and disturbs no block another move of the timestamp handles, as Grasp(B) off a bridge pier
+    before Grasp(pier)), faithful orders first; and why the first order fails."""
     handled = {b for m in moves for b in (m.obj, *m.carried)}
     found: list[tuple[tuple[Move, ...], State, bool]] = []
     first_reason: str | None = None
@@ -174,82 +176,61 @@ def _orders(
             found.append((order, trial, faithful))
         else:
             first_reason = first_reason or reason
-    return found, first_reason
+    return sorted(found, key=lambda f: not f[2]), first_reason  # stable sort
 
 
-def timestamp_order(
-    w: World, state: State, moves: Iterable[Move], prefer_faithful: bool = False
-) -> tuple[tuple[Move, ...] | None, State, str | None]:
-    """The one rule for executing a timestamp's concurrent moves one at a time from ``state``.
+@dataclass(frozen=True)
+class Replay:
+    """Timestamps executed one move at a time: the moves in the order taken and the state after
+    them; or, when no reading applies, no moves, the state replayed from and ``failure`` (t, why)
+    where the first reading tried fails."""
 
-    Concurrent moves can enable each other (Fix(Y, B) before Fix(R, Y) in Fig. 3B), so the orders
-    are tried in turn and the first in which each move applies is taken. With
-    ``prefer_faithful``, an order that also reproduces the moves' passengers and disturbs no block
-    another move of the timestamp handles (Grasp(B) off a bridge pier before Grasp(pier)) is
-    taken before it. Returns (the order, the state after it, None), or, when no order applies,
-    (None, ``state``, why the first order fails)."""
-    found, reason = _orders(w, state, tuple(moves))
-    if not found:
-        return None, state, reason
-    if prefer_faithful:
-        found = sorted(found, key=lambda f: not f[2])  # stable: faithful first
-    order, after, _ = found[0]
-    return order, after, None
+    moves: tuple[Move, ...]
+    state: State
+    failure: tuple[int, str] | None = None
 
 
-def replay(
-    w: World, state: State, timestamps: Sequence[Iterable[Move]]
-) -> tuple[State, tuple[int, str] | None]:
-    """The state after a plan's timestamps (``timestamps[0]`` taken as t = 1) in a reading in
-    which every one applies, or (``state``, (t, why)) where the first reading tried fails, if
-    none does.
+def replay(w: World, state: State, timestamps: Sequence[Iterable[Move]]) -> Replay:
+    """A plan's timestamps (``timestamps[0]`` taken as t = 1) executed from ``state`` in a
+    reading in which every move applies: the one rule for executing concurrent moves.
 
-    A reading is one order per timestamp (:func:`timestamp_order`'s orders, faithful ones
-    first), and the plan applies if some reading does, as the planner found it: one order can
-    leave another state than the next. Two hands grasping blocks that lean on each other (the
-    schedule lets them, each catching the other's block) are, taken one at a time, one held and
-    the other disturbed; only the reading that disturbs the block the plan no longer needs at
-    its pose lets a later Fix apply. Whether the end is the goal does not depend on the reading
-    (the same Fix moves applied). Every reading is tried, so a plan and its mirror image
-    (:func:`mirrored`) apply alike."""
+    A reading is one order per timestamp (:func:`_orders`, faithful ones first), and the plan
+    applies if some reading does, as the planner found it: one order can leave another state
+    than the next. Two hands grasping blocks that lean on each other (the schedule lets them,
+    each catching the other's block) are, taken one at a time, one held and the other disturbed;
+    only the reading that disturbs the block the plan no longer needs at its pose lets a later
+    Fix apply. Whether the end is the goal does not depend on the reading (the same Fix moves
+    applied). Every reading is tried (a timestamp's moves taken by block, not by hand), so a
+    plan and its mirror image (:func:`mirrored`) apply alike."""
     steps = [tuple(sorted(moves, key=lambda m: (m.obj, m.kind))) for moves in timestamps]
     failed: dict[tuple[int, State], tuple[int, str]] = {}
 
-    def walk(k: int, state: State) -> tuple[State, tuple[int, str] | None]:
+    def walk(k: int, state: State) -> Replay:
         if k == len(steps):
-            return state, None
-        if (k, state) in failed:
-            return state, failed[k, state]
-        found, reason = _orders(w, state, steps[k])
-        first = None if found else (k + 1, str(reason))
-        for _, after, _ in sorted(found, key=lambda f: not f[2]):
-            end, why = walk(k + 1, after)
-            if why is None:
-                return end, None
-            first = first or why
-        assert first is not None
-        failed[k, state] = first
-        return state, first
+            return Replay((), state)
+        if (k, state) not in failed:
+            found, reason = _orders(w, state, steps[k])
+            failures = [] if found else [(k + 1, str(reason))]
+            for order, after, _ in found:
+                rest = walk(k + 1, after)
+                if rest.failure is None:
+                    return Replay(order + rest.moves, rest.state)
+                failures.append(rest.failure)
+            failed[k, state] = failures[0]
+        return Replay((), state, failed[k, state])
 
-    end, why = walk(0, state)
-    return (end, None) if why is None else (state, why)
+    return walk(0, state)
 
 
 def linearize(w: World, plan: Plan, state: State | None = None) -> list[Move]:
     """A move order that executes the plan one move at a time from ``state`` (default: the
-    world's start): per timestamp, a faithful order of :func:`timestamp_order`. Raises if no
-    order applies -- after a fall, that is how a caller learns that the rest of a plan no longer
-    applies."""
-    state = w.start if state is None else state
-    out: list[Move] = []
-    for t in sorted({s.t for s in plan.steps}):
-        moves = plan.at(t)
-        order, state, _ = timestamp_order(w, state, moves, prefer_faithful=True)
-        if order is None:
-            text = ", ".join(str(m) for m in moves)
-            raise PlanningError(f"plan step t={t} ({text}) does not apply in any order")
-        out.extend(order)
-    return out
+    world's start): :func:`replay`'s reading. Raises if none applies."""
+    times = sorted({s.t for s in plan.steps})
+    done = replay(w, w.start if state is None else state, [plan.at(t) for t in times])
+    if done.failure is not None:
+        k, why = done.failure
+        raise PlanningError(f"plan step t={times[k - 1]} does not apply in any order: {why}")
+    return list(done.moves)
 
 
 def _below(w: World, state: State, i: int) -> frozenset[str]:
