@@ -1,4 +1,5 @@
-"""Scheduling: problems cut into prefix tasks, largest first, give the serial outcomes."""
+"""Scheduling: problems cut into prefix tasks, handed out largest first with workers kept on
+different problems, give the serial outcomes."""
 
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ from pathlib import Path
 import pytest
 
 from cogmodel.cache import Cache
-from cogmodel.model.predict import plan_nodes, plan_tasks, run_model, tree_size
+from cogmodel.model.predict import Task, plan_nodes, plan_tasks, run_model, schedule, tree_size
 from cogmodel.model.rollout import Rollouts
 from cogmodel.scene import load_problems
 from cogmodel.variants import FULL_EFFICIENT, PRESETS, SYMBOLIC
@@ -42,6 +43,20 @@ def test_tasks_partition_every_plan_set_in_the_planners_order() -> None:
         for part in parts:  # each task keeps the planner's order
             idx = [sols.plans.index(q) for q in part]
             assert idx == sorted(idx)
+
+
+def test_schedule_keeps_workers_on_different_problems_while_it_can() -> None:
+    ps = load_problems()
+    a, b, c = (ps.problem(i) for i in (26, 2, 7))
+    tasks = [Task(a, {}, 10) for _ in range(4)] + [Task(b, {}, 5), Task(c, {}, 5)]
+    assert schedule(tasks, 1) == tasks  # one worker: largest first
+    order = schedule(tasks, 2)
+    # worker 1 takes a's first part; worker 2 b, then c (a is taken); at t = 10 both are free:
+    # a's second part, and then a's third, as only a is left
+    assert [t.problem.id for t in order] == [26, 2, 7, 26, 26, 26]
+    assert sorted(map(id, order)) == sorted(map(id, tasks))
+    # as many workers as problems: each problem starts on its own worker
+    assert [t.problem.id for t in schedule(tasks, 3)][:3] == [26, 2, 7]
 
 
 def serial_outcomes(problems: list, variants: list, cache: Cache) -> dict:

@@ -5,7 +5,8 @@ outcomes by (problem, plan set, :class:`Execution`); variants that share a plan 
 execution share the outcomes and differ only in how they score and choose, which is cheap.
 The symbolic stage runs first, in the calling process; its plans are then cut into tasks by
 shared prefix of moves (:func:`plan_tasks`: no task above :data:`MAX_TASK_SHARE` of the work,
-so one big problem no longer holds the last worker alone), run largest first (joblib
+so one big problem no longer holds the last worker alone), handed out largest first but with
+no two workers on one problem while another problem's task is left (:func:`schedule`; joblib
 processes, or a Dask cluster with ``scheduler``), and merged back into the planner's order;
 the jobs share the disk cache.
 
@@ -15,7 +16,8 @@ Problems whose plans all fail are kept, with no solutions (P(one) = 0.5, see
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import ExitStack, contextmanager
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -151,6 +153,32 @@ def plan_tasks(
     return sorted(tasks, key=lambda t: -t.work)
 
 
+def schedule(tasks: Sequence[Task], workers: int) -> list[Task]:
+    """The order to hand ``tasks`` (largest first) to ``workers`` processes that each take the
+    next one when free: as they would run if a task's time were its work, each free worker
+    taking the largest task left whose problem no other worker is on, or the largest left when
+    every problem left is being worked on.
+
+    Why: two tasks of one problem running at once both solve the segments and steps their
+    plans share, since neither has stored them yet (on problems 2, 7, 15, 23 and 26 two workers
+    used 1.15-1.51 times the CPU of one); one after the other, the second reads them from the
+    disk cache. With one worker this is largest first.
+    """
+    left = list(tasks)
+    free = [0.0] * max(1, workers)  # when each simulated worker is next free
+    busy_on: list[int | None] = [None] * len(free)  # the problem each one works on
+    order = []
+    while left:
+        w = free.index(min(free))
+        others = {busy_on[k] for k in range(len(free)) if k != w and free[k] > free[w]}
+        pick = next((t for t in left if t.problem.id not in others), left[0])
+        left.remove(pick)
+        order.append(pick)
+        free[w] += pick.work
+        busy_on[w] = pick.problem.id
+    return order
+
+
 #: A task's outcomes: per (plan set, execution), those of its plans, in its order.
 TaskOutcomes = dict[tuple[PlanSet, Execution], tuple[PlanOutcome, ...]]
 
@@ -181,23 +209,29 @@ def _compute(
         for ps in dict.fromkeys(ps for ps, _ in needs)
     }
     tasks = plan_tasks(problems, solutions)
-    jobs = (joblib.delayed(_numbered)(i, t, needs, cache) for i, t in enumerate(tasks))
-    n = min(n_jobs, len(tasks)) if n_jobs > 0 else n_jobs
     left = {p.id: 0 for p in problems}
     for t in tasks:
         left[t.problem.id] += 1
     if progress:
         progress(sum(1 for k in left.values() if k == 0), len(problems))
     found: dict[tuple[int, PlanSet, Execution], dict[Plan, PlanOutcome]] = {}
-    for i, part in _on_dask(scheduler, jobs) if scheduler else _locally(n, jobs):
-        task = tasks[i]
-        left[task.problem.id] -= 1
-        if progress and left[task.problem.id] == 0:
-            progress(sum(1 for k in left.values() if k == 0), len(problems))
-        for (ps, ex), outs in part.items():
-            found.setdefault((task.problem.id, ps, ex), {}).update(
-                zip(task.plans[ps], outs, strict=True)
-            )
+    with ExitStack() as stack:
+        if scheduler:
+            n = -1  # as many as the cluster has workers
+            workers = stack.enter_context(_dask_cluster(scheduler))
+        else:
+            n = workers = min(joblib.effective_n_jobs(n_jobs), len(tasks))
+        tasks = schedule(tasks, workers)
+        jobs = (joblib.delayed(_numbered)(i, t, needs, cache) for i, t in enumerate(tasks))
+        for i, part in joblib.Parallel(n_jobs=n, return_as="generator_unordered")(jobs):
+            task = tasks[i]
+            left[task.problem.id] -= 1
+            if progress and left[task.problem.id] == 0:
+                progress(sum(1 for k in left.values() if k == 0), len(problems))
+            for (ps, ex), outs in part.items():
+                found.setdefault((task.problem.id, ps, ex), {}).update(
+                    zip(task.plans[ps], outs, strict=True)
+                )
     results = []
     for p in problems:
         outcomes: ProblemOutcomes = {}
@@ -370,15 +404,13 @@ def _numbered(i: int, task: Task, needs: Needs, cache: Cache) -> tuple[int, Task
     return i, task_outcomes(task.problem, needs, task.plans, cache)
 
 
-def _locally(n_jobs: int, jobs: Iterable) -> Iterator[tuple[int, TaskOutcomes]]:
-    return joblib.Parallel(n_jobs=n_jobs, return_as="generator_unordered")(jobs)
-
-
 #: How long to wait for a Dask scheduler before giving up with a clear error.
 DASK_CONNECT_TIMEOUT = "10s"
 
 
-def _on_dask(address: str, jobs: Iterable) -> Iterator[tuple[int, TaskOutcomes]]:
+@contextmanager
+def _dask_cluster(address: str) -> Iterator[int]:
+    """Joblib's jobs sent to the Dask cluster at ``address`` while open; gives its worker count."""
     try:
         from dask.distributed import Client
     except ImportError as exc:  # the optional extra is missing
@@ -390,8 +422,7 @@ def _on_dask(address: str, jobs: Iterable) -> Iterator[tuple[int, TaskOutcomes]]
     except OSError as exc:
         raise CogmodelError(f"cannot reach the Dask scheduler at {address}: {exc}") from exc
     with client, joblib.parallel_config(backend="dask"):
-        # as many as the cluster has workers
-        yield from joblib.Parallel(n_jobs=-1, return_as="generator_unordered")(jobs)
+        yield max(1, len(client.scheduler_info()["workers"]))
 
 
 def predict(
