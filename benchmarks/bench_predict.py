@@ -12,7 +12,8 @@ Also printed, from the cold run's ``solutions.csv``: per problem, the plans and 
 (distinct prefix-tree nodes), and the mean effort per timestamp of the surviving plans under
 DART -- the figure :data:`cogmodel.model.costs.EFFORT_UNIT` is set from.
 
-Scheduling (issue 18): the task plan (problems cut by shared move prefix, largest first) with
+Scheduling (issue 18): the task plan (problems cut by shared move prefix, handed out largest
+first with the workers kept on different problems while they can be) with
 its largest task's share of the estimated work (target <= 5%); ``--pairs K`` (default 1) cold
 runs with ``--jobs 1`` and with ``--jobs N`` in turn, and the median of the pairs' wall-time
 ratios (target speed-up >= 1.7 with 2 jobs on 2 cores); with ``--time-tasks``, every task timed
@@ -98,7 +99,7 @@ def summarise(solutions: Path) -> None:
 def task_plan(problem_ids: list[str], variant_names: list[str], time_tasks: bool) -> None:
     """The scheduler's tasks: their number and largest share, estimated and (timed) measured."""
     from cogmodel.cache import Cache
-    from cogmodel.model.predict import plan_tasks, task_outcomes
+    from cogmodel.model.predict import plan_tasks, schedule, task_outcomes
     from cogmodel.model.variants import PRESETS
     from cogmodel.scene import load_problems
 
@@ -137,17 +138,19 @@ def task_plan(problem_ids: list[str], variant_names: list[str], time_tasks: bool
         f"(target <= 5%); critical path {seconds[worst]:.1f} s, so at most "
         f"{total / seconds[worst]:.0f} workers can be kept busy"
     )
+    position = {id(t): k for k, t in enumerate(tasks)}
     for workers in (2, 4, 16):
-        span = makespan(seconds, workers)
+        order = [seconds[position[id(t)]] for t in schedule(tasks, workers)]
+        span = makespan(order, workers)
         print(
-            f"  these times dealt largest first to {workers:>2} workers: the last ends at "
-            f"{span:.1f} s, a speed-up of {total / span:.2f} (the machine's load aside)"
+            f"  these times dealt in the scheduler's order to {workers:>2} workers: the last "
+            f"ends at {span:.1f} s, a speed-up of {total / span:.2f} (the machine's load aside)"
         )
 
 
 def makespan(seconds: list[float], workers: int) -> float:
-    """When the last of ``workers`` finishes, each taking the next task (in the scheduler's
-    order, largest first) as soon as it is free."""
+    """When the last of ``workers`` finishes, each taking the next task (in the order given)
+    as soon as it is free."""
     free = [0.0] * workers
     for s in seconds:
         free[free.index(min(free))] += s
