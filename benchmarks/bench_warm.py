@@ -10,7 +10,8 @@ work on the machine stretches wall time); then the same with the fits computed, 
 a seed of its own (every preset x 2 experiments fitted with a lapse, profile-likelihood
 intervals, the fits without one, leave-one-problem-out cross-validation, 10,000 bootstrap
 resamples); then the CPU seconds of each stage of the analysis on the same predictions. For a
-ratio against another version use farm-bench (README, Timings).
+ratio against another version, time both versions' commands in turn, pair by pair (e.g. with
+`/usr/bin/time -v`), and take the median of the pairs' ratios.
 """
 
 from __future__ import annotations
