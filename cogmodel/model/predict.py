@@ -65,10 +65,12 @@ class ProblemResult:
 
 # -- scheduling: tasks below the problem level, largest first ---------------------------------
 #: No task's estimated work above this share of the run's (one big problem is ~44% of the
-#: paper's). Not finer: a problem's tasks in different processes each re-solve the segments
-#: their plans share by content (the in-process segment and IK caches); on problems 2, 7, 15,
-#: 23 and 26, two workers used 59% more CPU than one with 2.5% tasks, 8% with these.
-MAX_TASK_SHARE = 0.05
+#: paper's). Finer tasks cost no extra CPU since :func:`schedule` keeps concurrent workers on
+#: different problems (serial cold CPU of problems 2, 7, 15, 23 and 26: 829 s at 2.5%, 849 s
+#: at 5%) and shorten the critical path: the largest task timed alone took 5.8% of that CPU,
+#: 13.8% at 5%; two paired cold runs gave --jobs 2 speed-ups of 2.07 and 2.14 at 0.93-0.96
+#: of one worker's CPU. Under largest first only, 2.5% tasks had cost two workers 59% more CPU.
+MAX_TASK_SHARE = 0.025
 
 
 @dataclass(frozen=True)
@@ -171,8 +173,7 @@ def schedule(tasks: Sequence[Task], workers: int) -> list[Task]:
     while left:
         w = free.index(min(free))
         others = {busy_on[k] for k in range(len(free)) if k != w and free[k] > free[w]}
-        pick = next((t for t in left if t.problem.id not in others), left[0])
-        left.remove(pick)
+        pick = left.pop(next((i for i, t in enumerate(left) if t.problem.id not in others), 0))
         order.append(pick)
         free[w] += pick.work
         busy_on[w] = pick.problem.id
