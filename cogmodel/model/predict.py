@@ -65,12 +65,12 @@ class ProblemResult:
 
 # -- scheduling: tasks below the problem level, largest first ---------------------------------
 #: No task's estimated work above this share of the run's (one big problem is ~44% of the
-#: paper's). Finer tasks cost no extra CPU since :func:`schedule` keeps concurrent workers on
-#: different problems (serial cold CPU of problems 2, 7, 15, 23 and 26: 829 s at 2.5%, 849 s
-#: at 5%) and shorten the critical path: the largest task timed alone took 5.8% of that CPU,
-#: 13.8% at 5%; two paired cold runs gave --jobs 2 speed-ups of 2.07 and 2.14 at 0.93-0.96
-#: of one worker's CPU. Under largest first only, 2.5% tasks had cost two workers 59% more CPU.
-MAX_TASK_SHARE = 0.025
+#: paper's). Finer tasks cost no measurable extra CPU since :func:`schedule` keeps concurrent
+#: workers on different problems, and they shorten the critical path: on problems 2, 7, 15, 23, 26
+#: the largest task timed alone took 3.9% of the serial cold CPU at 2% (71 tasks), 5.8% at
+#: 2.5%, 13.8% at 5%; paired cold runs gave --jobs 2 speed-ups of 2.09 and 1.71 at 2% (2.07
+#: and 2.14 at 2.5%). Under largest first only, 2.5% tasks had cost two workers 59% more CPU.
+MAX_TASK_SHARE = 0.02
 
 
 @dataclass(frozen=True)
