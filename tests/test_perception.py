@@ -24,9 +24,9 @@ from cogmodel.physics import (
     displaced,
     perceived_stability,
 )
-from cogmodel.physics.perception import perturbed, wilson_interval
+from cogmodel.physics.perception import _generator, perturbed, wilson_interval
 from cogmodel.physics.probes import LEANING, UPRIGHT, scene, tilted_pose
-from cogmodel.scene import load_problems
+from cogmodel.scene import Pose, load_problems
 from cogmodel.scene.planar import contact
 from cogmodel.variants import FULL, PRESETS
 
@@ -64,8 +64,8 @@ def test_sequential_test_stops_once_the_verdict_is_certain() -> None:
     falls = perceived_stability(scene(tilted_pose(0.6)), Perception(), engine=DART)
     assert (stable.n, stable.p_stable) == (4, 1.0)
     assert (falls.n, falls.p_stable) == (4, 0.0)
-    # A configuration near P = 0.5 (33's counterweight under the default noise) draws more.
-    edge = perceived_stability(CONFIGURATIONS[33], Perception(), engine=DART)
+    # A configuration near P = 0.5 (9, 17 of 32 standing under the default noise) draws more.
+    edge = perceived_stability(CONFIGURATIONS[9], Perception(), engine=DART)
     assert 4 < edge.n <= Perception().samples
 
 
@@ -85,6 +85,38 @@ def test_samples_do_not_depend_on_order_and_follow_the_seed() -> None:
     s1 = perturbed(a, frozenset(), rng(1), Perception())
     assert s1 == perturbed(a, frozenset(), rng(1), Perception())
     assert s1 != perturbed(a, frozenset(), rng(2), Perception())
+
+
+def _nudged(s, direction: float):
+    """``s`` with every block's x, z and angle one ulp towards ``direction``."""
+    blocks = [
+        b.moved(
+            Pose(*(float(np.nextafter(v, direction)) for v in (b.pose.x, b.pose.z, b.pose.angle)))
+        )
+        for b in s.blocks
+    ]
+    return replace(s, blocks=tuple(blocks))
+
+
+def test_samples_do_not_move_with_the_last_bits_of_the_poses() -> None:
+    """Poses the geometry computes differ in their last bits across BLAS kernels; the samples,
+    and so P(stable), must not (one ulp in x moved configuration 33 from 13 to 17 of 32
+    standing when the seed hashed the exact bits). A millimetre is another configuration."""
+    for s in (CONFIGURATIONS[9], CONFIGURATIONS[14]):  # near P = 0.5: they draw many samples
+        p = perceived_stability(s, Perception(), engine=DART)
+        assert p.n > 4
+        for direction in (np.inf, -np.inf):  # -inf also turns a 0.0 angle into a tiny negative
+            nudged = _nudged(s, direction)
+            assert nudged != s
+            assert perceived_stability(nudged, Perception(), engine=DART) == p, s.id
+        draw = _generator(Perception(), s, frozenset()).standard_normal(4)
+        moved = _nudged(s, np.inf)
+        moved = replace(
+            moved, blocks=tuple(b.moved(replace(b.pose, x=b.pose.x + 1e-3)) for b in s.blocks)
+        )
+        assert not np.array_equal(
+            _generator(Perception(), moved, frozenset()).standard_normal(4), draw
+        )
 
 
 def test_a_perceived_scene_keeps_its_contacts_and_held_blocks() -> None:

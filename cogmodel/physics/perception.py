@@ -35,8 +35,9 @@ unperturbed check: every sample would be that one, so P(stable) is 0 or 1 and th
 exactly the deterministic one.
 
 Randomness: a configuration's samples come from a generator seeded by (``seed``, the content
-hash of the scene and the held blocks), so they do not depend on which configuration is checked
-first, or in which process.
+hash of the scene, its poses read to :data:`SEED_DECIMALS` decimals, and the held blocks), so
+they do not depend on which configuration is checked first, or in which process, nor on the last
+bits of poses that the geometry computed (see :data:`SEED_DECIMALS`).
 """
 
 from __future__ import annotations
@@ -63,6 +64,14 @@ FRICTION_SD = 0.35
 #: Passes of the contact restoration over all blocks (table and block contacts alternate; after 3
 #: every restored contact is within 10 um of its gap, far below what a photo resolves).
 _RESOLVE_PASSES = 3
+#: A scene's poses are read to this many decimals (1 um, 1 urad) for its samples' seed. Poses the
+#: geometry computes differ in their last bits across BLAS kernels (up to 7e-16 m on problem 3's
+#: configurations); seeded by the exact bits, a configuration drew other samples on another CPU,
+#: and P(stable) moved with it (35 of 62 ``full-noisy`` plans of problems 3 and 23, natively
+#: against ``OPENBLAS_CORETYPE=SandyBridge``, by up to 0.43; one ulp in x moved configuration
+#: 33 from 13 to 17 of 32 standing). A micrometre is far below the noise (10 mm, 2 deg), and a
+#: pose's last-bit noise crosses a rounding edge about once in 1e9.
+SEED_DECIMALS = 6
 
 
 @dataclass(frozen=True)
@@ -133,7 +142,12 @@ def wilson_interval(standing: int, n: int, confidence: float) -> tuple[float, fl
 
 
 def _generator(perception: Perception, scene: Scene, held: frozenset[str]) -> np.random.Generator:
-    digest = content_key("perception-sample", (scene, sorted(held)))
+    """The configuration's own random stream (see :data:`SEED_DECIMALS`)."""
+    read = tuple(  # + 0.0: a -0.0 (a tiny negative read as zero) is 0.0
+        b.moved(Pose(*(round(v, SEED_DECIMALS) + 0.0 for v in (b.pose.x, b.pose.z, b.pose.angle))))
+        for b in scene.blocks
+    )
+    digest = content_key("perception-sample", (replace(scene, blocks=read), sorted(held)))
     return np.random.default_rng([perception.seed, int(digest[:16], 16)])
 
 
