@@ -166,7 +166,11 @@ OLD = {
 
 
 @pytest.mark.parametrize("case", list(OLD))
-def test_beta_and_lapse_fits_are_bit_identical_to_the_old_implementation(case):
+def test_beta_and_lapse_fits_match_the_old_implementation(case):
+    """Bit-identical on the CPU the numbers were recorded on. On another (an AMD EPYC, OpenBLAS's
+    Haswell kernel, 2026-12-18) the optimum's last digits moved by up to 6e-9 of a value (an
+    SE; beta by 1e-11), so within 1e-7: a change to the fitting still fails (issue 16's lapse
+    grid moved beta by 1e-6)."""
     truth = toy_predictions("truth", seed=1)
     obs, lapse = {
         "binomial": (binomial_data(truth.p_one(TRUE_BETA)[0], n=200, seed=2), False),
@@ -181,7 +185,9 @@ def test_beta_and_lapse_fits_are_bit_identical_to_the_old_implementation(case):
     got = [float(f.loglik).hex(), *[float(v).hex() for v in f.params.values()]]
     got += [float(v).hex() for v in f.se.values()]
     got += [float(cv.predicted.sum()).hex(), float(b.beta.sum()).hex(), float(np.nansum(b.r)).hex()]
-    assert got == OLD[case]
+    assert [float.fromhex(x) for x in got] == pytest.approx(
+        [float.fromhex(x) for x in OLD[case]], rel=1e-7
+    )
 
 
 def test_analysis_summary_and_fits_table_state_how_fits_were_made():

@@ -221,7 +221,7 @@ def test_lifting_b_off_y_is_checked_and_steadying_y_makes_problem_14_safer(
     """The fragile moment of problem 14, B lifted off Y (Y 1.6 mm inside R's edge), is seen only
     with the lift check; with Y steadied it surely stands, so the steadying plan now has a
     higher P(stable) and fewer expected falls than the one-hand plan (both end in the target,
-    P(stable) 2/11)."""
+    14 of 32 samples standing)."""
     p14 = problem(14)
     rollouts = Rollouts(p14, Cache(tmp_path))
     one_hand, steadying = (
@@ -231,17 +231,17 @@ def test_lifting_b_off_y_is_checked_and_steadying_y_makes_problem_14_safer(
     for o in (*one_hand.values(), *steadying.values()):
         assert o.survived and not o.falls and not o.lift_falls
     # Without the lift check: the same P(stable), the target's.
-    assert one_hand["full-efficient-noisy"].p_stable == pytest.approx(2 / 11)
+    assert one_hand["full-efficient-noisy"].p_stable == pytest.approx(14 / 32)
     # With it: one more configuration per Fix, B 3 cm above Y.
     lifted_b = one_hand["full-efficient-noisy-steady"].perceived[1]
     assert len(one_hand["full-efficient-noisy-steady"].perceived) == 3
-    assert 0.3 < lifted_b.p_stable < 0.7  # 15/32 under the prior
+    assert 0.3 < lifted_b.p_stable < 0.7  # 14/32 under the prior
     assert one_hand["full-efficient-noisy-lifts"] == one_hand["full-efficient-noisy-steady"]
     steady = steadying["full-efficient-noisy-steady"]
     assert len(steady.perceived) == 5 and steady.perceived[2].p_stable == 1.0  # Y steadied
     assert steady.p_stable > one_hand["full-efficient-noisy-steady"].p_stable
     assert steady.expected_falls < one_hand["full-efficient-noisy-steady"].expected_falls
-    assert steady.p_stable == pytest.approx(2 / 11)
+    assert steady.p_stable == pytest.approx(7 / 8 * 14 / 32)  # its first configuration: 7 of 8
 
 
 def test_without_noise_the_lift_check_is_the_deterministic_check(tmp_path: Path) -> None:
