@@ -1,12 +1,14 @@
-"""Whether the effort variant's outputs move with the BLAS kernel or a 1e-9 m shift (issue 15).
+"""Whether the effort and noisy variants' outputs move with the BLAS kernel or a 1e-9 m shift.
 
-Runs the ``effort`` variant on problems 7, 18, 23 and 26 cold (each run on a fresh, empty
-cache), each in its own subprocess: ``cogmodel predict`` under the native OpenBLAS kernel and
-under ``OPENBLAS_CORETYPE=SandyBridge`` and ``Prescott``, and (this script's ``--shifted``
-mode) natively with every block of every problem's scenes moved by 1e-9 m in x and in z.
-Each run's ``solutions.csv`` is compared with the native one's: ``survived``, ``mirrored``,
-``f`` and ``recoverable_falls`` must be identical in every row, and each plan's effort (rows
-with an effort in both runs) within 1 % on at least 99 % of the plans and within 5 % on all.
+Runs the ``effort`` variant (issue 15) and ``full-efficient-noisy`` (its P(stable) is a Monte
+Carlo estimate, whose samples must not be drawn anew on another CPU) on problems 7, 18, 23 and
+26 cold (each run on a fresh, empty cache), each in its own subprocess: ``cogmodel predict``
+under the native OpenBLAS kernel and under ``OPENBLAS_CORETYPE=SandyBridge`` and ``Prescott``,
+and (this script's ``--shifted`` mode) natively with every block of every problem's scenes
+moved by 1e-9 m in x and in z. Each run's ``solutions.csv`` is compared with the native one's:
+``survived``, ``mirrored``, ``f``, ``recoverable_falls`` and ``p_stable`` must be identical in
+every row, and each plan's effort (rows with an effort in both runs) within 1 % on at least
+99 % of the plans and within 5 % on all.
 Prints, per run, its CPU time (the command's, user + system), the rows whose verdicts differ,
 the share of plans over 1e-6, 1e-3, 1 % and 5 % relative effort difference and the largest;
 exits 1 if a bound fails.
@@ -31,11 +33,11 @@ from pathlib import Path
 from cogmodel.scene import Pose, Problem, Scene, load_problems
 
 PROBLEMS = (7, 18, 23, 26)
-VARIANT = "effort"
+VARIANTS = ("effort", "full-efficient-noisy")
 #: The runs compared with the native one: their name and environment overrides.
 KERNELS = ("SandyBridge", "Prescott")
 SHIFT = 1e-9  # m
-VERDICTS = ("survived", "mirrored", "f", "recoverable_falls")
+VERDICTS = ("survived", "mirrored", "f", "recoverable_falls", "p_stable")
 #: The issue's bounds: effort within NEAR of the native run's on SHARE of the plans, within FAR
 #: on all.
 NEAR, SHARE, FAR = 0.01, 0.99, 0.05
@@ -58,16 +60,16 @@ def run_shifted(problems: list[int], cache: Path, out: Path) -> None:
         replace(p, initial=shifted(p.initial), target=shifted(p.target))
         for p in (problem_set.problem(i) for i in problems)
     ]
-    result = run_model(moved, [PRESETS[VARIANT]], cache_dir=cache)
+    result = run_model(moved, [PRESETS[v] for v in VARIANTS], cache_dir=cache)
     out.mkdir(parents=True)
-    write_run_tables(result, out, {VARIANT: [1.0]})
+    write_run_tables(result, out, {v: [1.0] for v in VARIANTS})
 
 
 def command(name: str, problems: list[int], cache: Path, out: Path) -> list[str]:
     if name == "shifted":
         script = [sys.executable, __file__, "--shifted"]
         return [*script, *[str(i) for i in problems], "--cache-dir", str(cache), "--out", str(out)]
-    args = [sys.executable, "-m", "cogmodel", "predict", "--variants", VARIANT, "--quiet"]
+    args = [sys.executable, "-m", "cogmodel", "predict", "--variants", *VARIANTS, "--quiet"]
     args += [a for i in problems for a in ("--problem", str(i))]
     return [*args, "--jobs", "1", "--cache-dir", str(cache), "--out", str(out)]
 
@@ -100,9 +102,9 @@ def run_all(problems: list[int], root: Path, parallel: int) -> dict[str, tuple[P
     return done
 
 
-def rows(path: Path) -> dict[tuple[str, str], dict[str, str]]:
+def rows(path: Path) -> dict[tuple[str, str, str], dict[str, str]]:
     with path.open() as f:
-        return {(r["problem"], r["solution"]): r for r in csv.DictReader(f)}
+        return {(r["variant"], r["problem"], r["solution"]): r for r in csv.DictReader(f)}
 
 
 def compare(name: str, base: dict, other: dict) -> bool:
@@ -123,12 +125,13 @@ def compare(name: str, base: dict, other: dict) -> bool:
     ok = not flips and near >= SHARE and worst[0] <= FAR
     print(
         f"{name}: {len(flips)} verdicts differ; effort of {n} plans: {shares}; "
-        f"within {NEAR:.0%}: {near:.1%}; largest {worst[0]:.2%} (problem, plan {worst[1]})"
+        f"within {NEAR:.0%}: {near:.1%}; largest {worst[0]:.2%} (variant, problem, plan "
+        f"{worst[1]})"
         f" -> {'ok' if ok else 'FAILS'}"
     )
-    for (problem, plan), column in flips:
-        r, o = base[problem, plan], other[problem, plan]
-        print(f"  problem {problem} plan {plan}: {column} {r[column]} -> {o[column]}")
+    for (variant, problem, plan), column in flips:
+        r, o = base[variant, problem, plan], other[variant, problem, plan]
+        print(f"  {variant} problem {problem} plan {plan}: {column} {r[column]} -> {o[column]}")
     return ok
 
 
@@ -144,7 +147,9 @@ def main() -> int:
         run_shifted(args.shifted, args.cache_dir, args.out)
         return 0
     problems = args.problem or list(PROBLEMS)
-    print(f"{VARIANT} variant, problems {problems}, cold; load {os.getloadavg()[0]:.1f}")
+    print(
+        f"variants {', '.join(VARIANTS)}, problems {problems}, cold; load {os.getloadavg()[0]:.1f}"
+    )
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         runs = run_all(problems, Path(tmp), args.parallel)
