@@ -143,11 +143,11 @@ def wilson_interval(standing: int, n: int, confidence: float) -> tuple[float, fl
 
 def _generator(perception: Perception, scene: Scene, held: frozenset[str]) -> np.random.Generator:
     """The configuration's own random stream (see :data:`SEED_DECIMALS`)."""
-    read = tuple(  # + 0.0: a -0.0 (a tiny negative read as zero) is 0.0
-        b.moved(Pose(*(round(v, SEED_DECIMALS) + 0.0 for v in (b.pose.x, b.pose.z, b.pose.angle))))
+    read = {  # + 0.0: a -0.0 (a tiny negative read as zero) is 0.0
+        b.name: Pose(*(round(v, SEED_DECIMALS) + 0.0 for v in (b.pose.x, b.pose.z, b.pose.angle)))
         for b in scene.blocks
-    )
-    digest = content_key("perception-sample", (replace(scene, blocks=read), sorted(held)))
+    }
+    digest = content_key("perception-sample", (scene.with_poses(read), sorted(held)))
     return np.random.default_rng([perception.seed, int(digest[:16], 16)])
 
 
