@@ -110,9 +110,8 @@ def test_samples_do_not_move_with_the_last_bits_of_the_poses() -> None:
             assert nudged != s
             assert perceived_stability(nudged, Perception(), engine=DART) == p, s.id
         draw = _generator(Perception(), s, frozenset()).standard_normal(4)
-        moved = _nudged(s, np.inf)
         moved = replace(
-            moved, blocks=tuple(b.moved(replace(b.pose, x=b.pose.x + 1e-3)) for b in s.blocks)
+            s, blocks=tuple(b.moved(replace(b.pose, x=b.pose.x + 1e-3)) for b in s.blocks)
         )
         assert not np.array_equal(
             _generator(Perception(), moved, frozenset()).standard_normal(4), draw
