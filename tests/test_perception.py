@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import replace
 
@@ -24,7 +25,13 @@ from cogmodel.physics import (
     displaced,
     perceived_stability,
 )
-from cogmodel.physics.perception import _generator, perturbed, wilson_interval
+from cogmodel.physics.perception import (
+    _generator,
+    as_read,
+    perturbed,
+    samples,
+    wilson_interval,
+)
 from cogmodel.physics.probes import LEANING, UPRIGHT, scene, tilted_pose
 from cogmodel.scene import Pose, load_problems
 from cogmodel.scene.planar import contact
@@ -116,6 +123,30 @@ def test_samples_do_not_move_with_the_last_bits_of_the_poses() -> None:
         assert not np.array_equal(
             _generator(Perception(), moved, frozenset()).standard_normal(4), draw
         )
+
+
+#: Problem 18's tower (Y, B, R upright) as the geometry left it natively and under
+#: ``OPENBLAS_CORETYPE=SandyBridge``: B's x is 2 ulp apart. Perturbed from these exact poses, the
+#: 5th sample fell under one kernel only (17 of 24 against 17 of 32 standing).
+TOWER_18 = {
+    "R": Pose(float.fromhex("0x1.ff2e48e8a71dep-9"), 0.25, 0.0),
+    "Y": Pose(0.0, 0.05, 0.0),
+}
+TOWER_18_B = ("0x1.b089a02752544p-9", "0x1.b089a02752546p-9")
+
+
+def test_samples_are_bit_identical_when_poses_differ_in_their_last_bits() -> None:
+    """The samples start from the scene as read (1 um), so a knife-edge sample cannot fall
+    under one CPU's poses and stand under the other's."""
+    base = load_problems().problem(18).initial
+    towers = [
+        base.with_poses(TOWER_18 | {"B": Pose(float.fromhex(x), 0.15, 0.0)}) for x in TOWER_18_B
+    ]
+    assert towers[0] != towers[1] and as_read(towers[0]) == as_read(towers[1])
+    first = [list(itertools.islice(samples(t, frozenset(), Perception()), 32)) for t in towers]
+    assert first[0] == first[1]
+    p = [perceived_stability(t, Perception(), engine=DART) for t in towers]
+    assert p[0] == p[1] and p[0].n > 4, p
 
 
 def test_a_perceived_scene_keeps_its_contacts_and_held_blocks() -> None:

@@ -34,15 +34,17 @@ early as the deterministic one. A configuration with no noise at all is judged b
 unperturbed check: every sample would be that one, so P(stable) is 0 or 1 and the verdict is
 exactly the deterministic one.
 
-Randomness: a configuration's samples come from a generator seeded by (``seed``, the content
-hash of the scene, its poses read to :data:`SEED_DECIMALS` decimals, and the held blocks), so
-they do not depend on which configuration is checked first, or in which process, nor on the last
-bits of poses that the geometry computed (see :data:`SEED_DECIMALS`).
+Randomness: a configuration's samples start from the scene *as read*, its poses rounded to
+:data:`READ_DECIMALS` decimals (:func:`as_read`), come from a generator seeded by (``seed``,
+the content hash of that scene, and the held blocks), and are read in turn before they are
+simulated. So they do not depend on which configuration is checked first, or in which process,
+nor on the last bits of poses that the geometry computed (see :data:`READ_DECIMALS`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from statistics import NormalDist
 from typing import ClassVar
@@ -64,14 +66,19 @@ FRICTION_SD = 0.35
 #: Passes of the contact restoration over all blocks (table and block contacts alternate; after 3
 #: every restored contact is within 10 um of its gap, far below what a photo resolves).
 _RESOLVE_PASSES = 3
-#: A scene's poses are read to this many decimals (1 um, 1 urad) for its samples' seed. Poses the
+#: A scene's poses are read to this many decimals (1 um, 1 urad) before it is sampled. Poses the
 #: geometry computes differ in their last bits across BLAS kernels (up to 7e-16 m on problem 3's
-#: configurations); seeded by the exact bits, a configuration drew other samples on another CPU,
+#: configurations). Seeded by the exact bits, a configuration drew other samples on another CPU,
 #: and P(stable) moved with it (35 of 62 ``full-noisy`` plans of problems 3 and 23, natively
-#: against ``OPENBLAS_CORETYPE=SandyBridge``, by up to 0.43; one ulp in x moved configuration
-#: 33 from 13 to 17 of 32 standing). A micrometre is far below the noise (10 mm, 2 deg), and a
-#: pose's last-bit noise crosses a rounding edge about once in 1e9.
-SEED_DECIMALS = 6
+#: against ``OPENBLAS_CORETYPE=SandyBridge``, by up to 0.43). Seeded by the rounded poses but
+#: perturbed from the exact ones, the samples still differed by about 1e-17 m, and that flipped
+#: a sample on a knife edge: problem 18's three-block tower (B's x 2 ulp apart) had its 5th
+#: sample fall under one kernel only, so its sequential test stopped at 17 of 24 standing there
+#: and at 17 of 32 here (P(stable) .62 against .46 in five plans). The samples are read in turn:
+#: the contact restoration's corner arithmetic (numpy matmul, so BLAS) moved their last bits too.
+#: A micrometre is far below the noise (10 mm, 2 deg) and the restored contacts' precision
+#: (10 um), and a pose's last-bit noise crosses a rounding edge about once in 1e9.
+READ_DECIMALS = 6
 
 
 @dataclass(frozen=True)
@@ -141,14 +148,29 @@ def wilson_interval(standing: int, n: int, confidence: float) -> tuple[float, fl
     return centre - half, centre + half
 
 
-def _generator(perception: Perception, scene: Scene, held: frozenset[str]) -> np.random.Generator:
-    """The configuration's own random stream (see :data:`SEED_DECIMALS`)."""
+def as_read(scene: Scene) -> Scene:
+    """The scene with its poses read to :data:`READ_DECIMALS` decimals: what samples start from."""
     read = {  # + 0.0: a -0.0 (a tiny negative read as zero) is 0.0
-        b.name: Pose(*(round(v, SEED_DECIMALS) + 0.0 for v in (b.pose.x, b.pose.z, b.pose.angle)))
+        b.name: Pose(*(round(v, READ_DECIMALS) + 0.0 for v in (b.pose.x, b.pose.z, b.pose.angle)))
         for b in scene.blocks
     }
-    digest = content_key("perception-sample", (scene.with_poses(read), sorted(held)))
+    return scene.with_poses(read)
+
+
+def _generator(perception: Perception, seen: Scene, held: frozenset[str]) -> np.random.Generator:
+    """The configuration's own random stream; ``seen`` is the scene :func:`as_read`."""
+    digest = content_key("perception-sample", (seen, sorted(held)))
     return np.random.default_rng([perception.seed, int(digest[:16], 16)])
+
+
+def samples(scene: Scene, held: frozenset[str], perception: Perception) -> Iterator[Scene]:
+    """The configuration's perceived samples, in order: perturbed from the scene
+    :func:`as_read`, with its own random stream, and read in turn (see :data:`READ_DECIMALS`)."""
+    seen = as_read(scene)
+    rng = _generator(perception, seen, held)
+    gaps = gaps_of(seen)
+    while True:  # read too: the contact restoration's corners go through BLAS
+        yield as_read(perturbed(seen, held, rng, perception, gaps))
 
 
 def _lowest(block: Block) -> float:
@@ -250,12 +272,10 @@ def perceived_stability(
     settings = settings or StabilitySettings()
     if perception.noiseless:
         return PerceivedStability(1, int(sample_stands(scene, held, engine, settings, settle=True)))
-    rng = _generator(perception, scene, held)
-    gaps = gaps_of(scene)
     standing = 0
+    drawn = samples(scene, held, perception)
     for n in range(1, perception.samples + 1):
-        sample = perturbed(scene, held, rng, perception, gaps)
-        standing += sample_stands(sample, held, engine, settings)
+        standing += sample_stands(next(drawn), held, engine, settings)
         low, high = wilson_interval(standing, n, perception.confidence)
         if low >= perception.decide_at or high < perception.decide_at:
             return PerceivedStability(n, standing)
