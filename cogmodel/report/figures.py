@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.transforms import offset_copy
 from statsmodels.stats.proportion import proportion_confint
 
 from cogmodel.fitting import Analysis, Observations
@@ -119,10 +120,9 @@ def scatter_grid(analysis: Analysis) -> Figure:
             lo, hi = analysis.boot[v, e].ci()
             ax.plot([0, 1], [0, 1], color="#cccccc", linewidth=0.8, zorder=0)
             ax.scatter(f.predicted, f.observed, s=12, color=_colour(i), edgecolor="black", lw=0.3)
+            beside = offset_copy(ax.transData, fig=fig, x=2, y=2, units="points")
             for pid, px, py in zip(f.problems, f.predicted, f.observed, strict=True):
-                ax.annotate(
-                    str(pid), (px, py), xytext=(2, 2), textcoords="offset points", fontsize=5
-                )
+                ax.text(px, py, str(pid), transform=beside, fontsize=5)
             ax.text(
                 0.04,
                 0.96,
@@ -141,7 +141,12 @@ def scatter_grid(analysis: Analysis) -> Figure:
                 ax.set_xlabel("model", fontsize=9)
             ax.tick_params(labelsize=7)
     fig.suptitle("data against fitted prediction; r with its 95% bootstrap percentile CI", size=9)
-    fig.tight_layout()
+    # margins in inches, set once: tight_layout would draw the whole figure (its ~1,000 labels)
+    # only to measure it, which took a third of the warm report's figure time
+    w, h = fig.get_size_inches()
+    fig.subplots_adjust(
+        left=0.55 / w, right=1 - 0.1 / w, bottom=0.45 / h, top=1 - 0.5 / h, wspace=0.1, hspace=0.3
+    )
     return fig
 
 
