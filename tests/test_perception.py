@@ -22,7 +22,9 @@ from cogmodel.physics import (
     Perception,
     StabilitySettings,
     check_stability,
+    check_thresholds,
     displaced,
+    perceived_stabilities,
     perceived_stability,
 )
 from cogmodel.physics.perception import (
@@ -229,3 +231,58 @@ def test_resting_energies_print_as_a_floor() -> None:
     assert verdict_text({"stable": True, "energy": 2.95e-9}) == "stable < 1e-6 J"
     assert verdict_text({"stable": True, "energy": 1.88e-9}) == "stable < 1e-6 J"
     assert verdict_text({"stable": False, "energy": 0.1042}) == "UNSTABLE 1.04e-01 J"
+
+
+THRESHOLDS = (0.05, 0.1, 0.2)
+
+
+def test_thresholds_checked_together_are_each_as_alone() -> None:
+    """One simulation serves several thresholds (the specification curve's three): each verdict,
+    energy and pose is the one a check at that threshold alone gives, settled or not."""
+    base = StabilitySettings()
+    for s in (*CONFIGURATIONS[:12], LEANING, scene(tilted_pose(0.6))):
+        for settle in (False, True):
+            together = check_thresholds(s, THRESHOLDS, engine=DART, settle=settle)
+            alone = tuple(
+                check_stability(s, engine=DART, settle=settle, settings=replace(base, threshold=t))
+                for t in THRESHOLDS
+            )
+            assert together == alone, (s.id, settle)
+
+
+def test_perceived_stabilities_together_are_each_as_alone() -> None:
+    for s in (CONFIGURATIONS[9], CONFIGURATIONS[14], CONFIGURATIONS[27]):
+        together = perceived_stabilities(s, Perception(), THRESHOLDS, engine=DART)
+        alone = tuple(
+            perceived_stability(
+                s, Perception(), engine=DART, settings=StabilitySettings(threshold=t)
+            )
+            for t in THRESHOLDS
+        )
+        assert together == alone, s.id
+    assert len(set(together)) == 3  # configuration 27: each threshold stops elsewhere
+
+
+def test_a_rollout_samples_sibling_thresholds_together_as_each_alone(tmp_path) -> None:
+    """Rollouts given the curve's three noisy physics (as a task of ``cogmodel multiverse``
+    is) give every plan the outcome a rollout of each physics alone gives."""
+    problem = load_problems().problem(4)
+    variant = PRESETS["full-efficient-noisy"]
+    executions = [
+        replace(
+            variant.execution,
+            physics=replace(
+                variant.physics, stability=replace(variant.physics.stability, threshold=t)
+            ),
+        )
+        for t in THRESHOLDS
+    ]
+    plans = variant.plan_set.solve(problem).plans
+    together = Rollouts(problem, Cache(tmp_path / "together"), (e.physics for e in executions))
+    alone_cache = Cache(tmp_path / "alone")
+    for e in executions:
+        alone = Rollouts(problem, alone_cache)
+        for plan in plans:
+            expected = alone.outcome(plan, variant.plan_set, e)
+            assert together.outcome(plan, variant.plan_set, e) == expected, (e.physics, plan)
+    assert together._perceived  # and it did sample them together

@@ -21,7 +21,7 @@ from cogmodel.physics import (
     StabilityResult,
     StabilitySettings,
     check_stability,
-    perceived_stability,
+    perceived_stabilities,
 )
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FIX_RULES, PLAN_SETS, FixRule
@@ -124,12 +124,21 @@ class Physics:
         """The engine's name, or ``none``: the label reports and ``solutions.csv`` use."""
         return NO_ENGINE if self.engine is None else self.engine.name
 
-    def perceive(self, scene: Scene, held: frozenset[str]) -> PerceivedStability:
-        """The configuration's P(stable) under this physics' perception (which must be set)."""
+    def perceive(
+        self, scene: Scene, held: frozenset[str], thresholds: tuple[float, ...] | None = None
+    ) -> tuple[PerceivedStability, ...]:
+        """The configuration's P(stable) under this physics' perception (which must be set),
+        at its own threshold, or at each of ``thresholds`` (the physics alike but for the
+        threshold, sampled together: :func:`~cogmodel.physics.perceived_stabilities`)."""
         if self.engine is None or self.perception is None:
             raise ValueError("Physics.perceive needs an engine and a perception")
-        return perceived_stability(
-            scene, self.perception, engine=self.engine, held=held, settings=self.stability
+        return perceived_stabilities(
+            scene,
+            self.perception,
+            (self.stability.threshold,) if thresholds is None else thresholds,
+            engine=self.engine,
+            held=held,
+            settings=self.stability,
         )
 
     def check(self, scene: Scene, held: frozenset[str]) -> StabilityResult:

@@ -188,7 +188,7 @@ def task_outcomes(
     problem: Problem, needs: Needs, plans: Mapping[PlanSet, tuple[Plan, ...]], cache: Cache
 ) -> TaskOutcomes:
     """A task's job: the outcomes of its plans for each (plan set, execution) in ``needs``."""
-    rollouts = Rollouts(problem, cache)
+    rollouts = Rollouts(problem, cache, (ex.physics for _, ex in needs))
     return {(ps, ex): tuple(rollouts.outcome(p, ps, ex) for p in plans[ps]) for ps, ex in needs}
 
 

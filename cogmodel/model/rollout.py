@@ -43,7 +43,7 @@ move orders share them, in any process and any run with the same geometry.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, replace
 
 from cogmodel.cache import Cache, code_fingerprint, content_key
@@ -61,7 +61,7 @@ from cogmodel.geometry.motion import (
 from cogmodel.geometry.trajectory import Segment, SegmentSpec, segment_solver
 from cogmodel.model.outcome import PlanOutcome
 from cogmodel.model.parts import Body, Execution, Physics, PlanSet
-from cogmodel.physics import PerceivedStability, StabilityResult, displaced
+from cogmodel.physics import PerceivedStability, StabilityResult, StabilitySettings, displaced
 from cogmodel.scene import Problem, Scene
 from cogmodel.symbolic.names import FixRule
 from cogmodel.symbolic.plan import Move, Plan
@@ -176,12 +176,23 @@ class Rollouts:
 
     Geometric steps are memoised per (body, node), so plans with a common prefix share their
     motion in every plan set and physics; stability verdicts per (body, physics, node). Both also
-    go to the disk cache under the problem's content hash, the node and the parts.
+    go to the disk cache under the problem's content hash, the node and the parts. ``physics``
+    lists the physics parts the caller will ask about: a configuration's P(stable) under
+    perceiving physics that differ only in their threshold is sampled once for all of them
+    (each threshold's exactly as alone: :func:`~cogmodel.physics.perceived_stabilities`).
     """
 
-    def __init__(self, problem: Problem, cache: Cache) -> None:
+    def __init__(self, problem: Problem, cache: Cache, physics: Iterable[Physics] = ()) -> None:
         self.problem = problem
         self.cache = cache
+        # the thresholds of the perceiving ``physics``, by physics up to the threshold
+        self._thresholds: dict[Physics, set[float]] = {}
+        for p in physics:
+            if p.perception is not None:
+                self._thresholds.setdefault(_sampled_alike(p), set()).add(p.stability.threshold)
+        self._perceived: dict[
+            tuple[Physics, Scene, frozenset[str]], dict[float, PerceivedStability]
+        ] = {}
         self._worlds: dict[FixRule, World] = {}
         self._base = content_key("rollout", problem, rollout_code())
         self._solve = segment_solver(cache)
@@ -293,7 +304,7 @@ class Rollouts:
         if (body, physics, node) not in self._checks:
             self._checks[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("stability", body.robot, body.geometry, node, physics),
-                lambda: _judge(physics, state, state),
+                lambda: _judge(physics, state, state, self._perceive(physics, state)),
             )
         return self._checks[body, physics, node]
 
@@ -309,17 +320,39 @@ class Rollouts:
         if (body, physics, node) not in self._lifts:
             self._lifts[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("lift-stability", body.robot, body.geometry, node, physics),
-                lambda: _judge(physics, up, state),
+                lambda: _judge(physics, up, state, self._perceive(physics, up)),
             )
         return self._lifts[body, physics, node]
 
+    def _perceive(self, physics: Physics, state: MotionState) -> PerceivedStability | None:
+        """The configuration's P(stable) under the physics' perception (None without one),
+        sampled with the other thresholds of physics alike (memoised)."""
+        if physics.perception is None:
+            return None
+        alike = _sampled_alike(physics)
+        key = (alike, state.scene, state.held)
+        own = physics.stability.threshold
+        known = self._perceived.setdefault(key, {})
+        if own not in known:
+            thresholds = tuple(sorted({own, *self._thresholds.get(alike, ())} - set(known)))
+            found = physics.perceive(state.scene, state.held, thresholds)
+            known.update(zip(thresholds, found, strict=True))
+        return known[own]
 
-def _judge(physics: Physics, state: MotionState, resume: MotionState) -> Check:
-    """The check of ``state``'s configuration; if it fell, the plan resumes from ``resume``
-    with the free blocks where they settled."""
-    perceived = None
-    if physics.perception is not None:
-        perceived = physics.perceive(state.scene, state.held)
+
+def _sampled_alike(physics: Physics) -> Physics:
+    """The physics up to its threshold (set to the default) and lift checks: those alike here
+    draw and simulate their perceived samples together."""
+    stability = replace(physics.stability, threshold=StabilitySettings().threshold)
+    return replace(physics, stability=stability, check_lifts=False)
+
+
+def _judge(
+    physics: Physics, state: MotionState, resume: MotionState, perceived: PerceivedStability | None
+) -> Check:
+    """The check of ``state``'s configuration (``perceived``: its P(stable) under the
+    physics' perception, if it has one); if it fell, the plan resumes from ``resume`` with the
+    free blocks where they settled."""
     verdict = physics.check(state.scene, state.held)
     moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
     if verdict.stable and not moved:

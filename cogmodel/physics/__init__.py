@@ -26,9 +26,14 @@ rest of the second, would stay far under the threshold. ``settle=True`` runs an 
 on until it is still, for the poses the blocks fall into.
 """
 
-from cogmodel.physics.check import check_stability, displaced
+from cogmodel.physics.check import check_stability, check_thresholds, displaced
 from cogmodel.physics.engines import DART, ENGINES, PYMUNK, Dart, Engine, Pymunk
-from cogmodel.physics.perception import PerceivedStability, Perception, perceived_stability
+from cogmodel.physics.perception import (
+    PerceivedStability,
+    Perception,
+    perceived_stabilities,
+    perceived_stability,
+)
 from cogmodel.physics.result import (
     ENERGY_FLOOR,
     SimulationError,
@@ -50,6 +55,8 @@ __all__ = [
     "StabilityResult",
     "StabilitySettings",
     "check_stability",
+    "check_thresholds",
     "displaced",
+    "perceived_stabilities",
     "perceived_stability",
 ]

@@ -24,8 +24,26 @@ def check_stability(
 
     ``held`` blocks are fixed where they are (a hand holds them) but still collide and carry
     others. With ``settle`` an unstable scene is simulated until the blocks rest, and the result's
-    poses are where they came to lie (the model's "recoverable falls").
+    poses are where they came to lie.
     """
+    settings = settings or DEFAULT_SETTINGS
+    return check_thresholds(
+        scene, (settings.threshold,), engine=engine, held=held, settle=settle, settings=settings
+    )[0]
+
+
+def check_thresholds(
+    scene: Scene,
+    thresholds: tuple[float, ...],
+    *,
+    engine: Engine = DART,
+    held: frozenset[str] = frozenset(),
+    settle: bool = False,
+    settings: StabilitySettings | None = None,
+) -> tuple[StabilityResult, ...]:
+    """:func:`check_stability` at each of ``thresholds`` (``settings``' own is not read), from
+    one simulation (:func:`~cogmodel.physics.simulate.run`): the specification
+    curve's thresholds cost one simulation, not three."""
     settings = settings or DEFAULT_SETTINGS
     for b in scene.blocks:
         if not all(math.isfinite(v) for v in (b.pose.x, b.pose.z, b.pose.angle)):
@@ -36,8 +54,11 @@ def check_stability(
     if all(name in held for name in scene.names):
         # Nothing can move: no simulation needed.
         poses = tuple((b.name, b.pose) for b in scene.blocks)
-        return StabilityResult(True, 0.0, poses, engine.name, stopped_early=True)
-    return run(engine.simulation(scene, held, settings), settings, engine.name, settle)
+        return (StabilityResult(True, 0.0, poses, engine.name, stopped_early=True),) * len(
+            thresholds
+        )
+    sim = engine.simulation(scene, held, settings)
+    return run(sim, settings, engine.name, settle, thresholds)
 
 
 def displaced(before: Scene, after: Scene, held: frozenset[str]) -> tuple[str, ...]:

@@ -53,7 +53,7 @@ import numpy as np
 
 from cogmodel.cache import content_key
 from cogmodel.model.parameters import Parameter
-from cogmodel.physics.check import check_stability, displaced
+from cogmodel.physics.check import check_thresholds, displaced
 from cogmodel.physics.engines import Engine
 from cogmodel.physics.result import StabilitySettings
 from cogmodel.scene import Block, Pose, Scene
@@ -252,12 +252,16 @@ def sample_stands(
     held: frozenset[str],
     engine: Engine,
     settings: StabilitySettings,
+    thresholds: tuple[float, ...],
     settle: bool = False,
-) -> bool:
-    """Whether one (perturbed) scene stands: a stable verdict and no free block displaced
-    (``settle``: judged from the poses at rest, as the rollout judges the unperturbed check)."""
-    result = check_stability(scene, engine=engine, held=held, settle=settle, settings=settings)
-    return result.stable and not displaced(scene, result.final_scene(scene), held)
+) -> tuple[bool, ...]:
+    """Whether one (perturbed) scene stands at each of ``thresholds``: a stable verdict and no
+    free block displaced (``settle``: judged from the poses at rest, as the rollout judges the
+    unperturbed check)."""
+    results = check_thresholds(
+        scene, thresholds, engine=engine, held=held, settle=settle, settings=settings
+    )
+    return tuple(r.stable and not displaced(scene, r.final_scene(scene), held) for r in results)
 
 
 def perceived_stability(
@@ -270,13 +274,44 @@ def perceived_stability(
 ) -> PerceivedStability:
     """P(stable) of a configuration under ``perception``'s noise (see the module docstring)."""
     settings = settings or StabilitySettings()
+    return perceived_stabilities(
+        scene, perception, (settings.threshold,), engine=engine, held=held, settings=settings
+    )[0]
+
+
+def perceived_stabilities(
+    scene: Scene,
+    perception: Perception,
+    thresholds: tuple[float, ...],
+    *,
+    engine: Engine,
+    held: frozenset[str] = frozenset(),
+    settings: StabilitySettings | None = None,
+) -> tuple[PerceivedStability, ...]:
+    """:func:`perceived_stability` at each of ``thresholds`` (``settings``' own is not read),
+    each exactly as alone: every threshold reads the same samples in the same order and stops
+    by its own sequential test, and a sample is simulated once for the thresholds still
+    sampling (:func:`~cogmodel.physics.check.check_thresholds`)."""
+    settings = settings or StabilitySettings()
     if perception.noiseless:
-        return PerceivedStability(1, int(sample_stands(scene, held, engine, settings, settle=True)))
-    standing = 0
+        stands = sample_stands(scene, held, engine, settings, thresholds, settle=True)
+        return tuple(PerceivedStability(1, int(s)) for s in stands)
+    standing = [0] * len(thresholds)
+    found: dict[int, PerceivedStability] = {}
     drawn = samples(scene, held, perception)
     for n in range(1, perception.samples + 1):
-        standing += sample_stands(next(drawn), held, engine, settings)
-        low, high = wilson_interval(standing, n, perception.confidence)
-        if low >= perception.decide_at or high < perception.decide_at:
-            return PerceivedStability(n, standing)
-    return PerceivedStability(perception.samples, standing)
+        sampling = [j for j in range(len(thresholds)) if j not in found]
+        stands = sample_stands(
+            next(drawn), held, engine, settings, tuple(thresholds[j] for j in sampling)
+        )
+        for j, stood in zip(sampling, stands, strict=True):
+            standing[j] += stood
+            low, high = wilson_interval(standing[j], n, perception.confidence)
+            if low >= perception.decide_at or high < perception.decide_at:
+                found[j] = PerceivedStability(n, standing[j])
+        if len(found) == len(thresholds):
+            break
+    return tuple(
+        found.get(j, PerceivedStability(perception.samples, standing[j]))
+        for j in range(len(thresholds))
+    )

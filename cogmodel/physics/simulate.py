@@ -54,11 +54,21 @@ def _at_rest(recent: deque[float], rest_energy: float) -> bool:
     return max(values[half:]) <= max(max(values[:half]), NUMERICAL_REST)
 
 
-def run(sim: Simulation, settings: StabilitySettings, engine: str, settle: bool) -> StabilityResult:
-    """Simulate until the verdict is certain (or the full duration) and return it.
+def run(
+    sim: Simulation,
+    settings: StabilitySettings,
+    engine: str,
+    settle: bool,
+    thresholds: tuple[float, ...],
+) -> tuple[StabilityResult, ...]:
+    """Simulate until the verdict at each of ``thresholds`` is certain (or the full duration)
+    and return the verdicts, in order (``settings``' own threshold is not read).
 
     With ``settle`` an unstable scene is simulated on until the blocks rest (at most
-    ``settings.settle_cap`` s), so the returned poses are where they came to lie.
+    ``settings.settle_cap`` s), so the returned poses are where they came to lie. The motion
+    does not depend on the threshold, only when its verdict is certain: each verdict is taken
+    at the step where a simulation for that threshold alone would stop, so it is the one that
+    simulation returns, and several thresholds cost the longest of them, not their sum.
     """
     s = settings
     dt = sim.time_step
@@ -68,6 +78,17 @@ def run(sim: Simulation, settings: StabilitySettings, engine: str, settle: bool)
     total, k = 0.0, 0  # the statistic so far, and the index of the next sample
     t_prev, ke_prev = 0.0, 0.0  # blocks start at rest
     n_steps = math.ceil((s.settle_cap if settle else s.duration) / dt - 1e-9)
+    results: dict[int, StabilityResult] = {}
+
+    def result(threshold: float) -> StabilityResult:
+        return StabilityResult(
+            stable=total <= threshold,
+            energy=total,
+            final_poses=sim.poses(),
+            engine=engine,
+            stopped_early=k < n_samples,
+        )
+
     for i in range(1, n_steps + 1):
         sim.step()
         t, ke = i * dt, sim.kinetic_energy()
@@ -83,18 +104,17 @@ def run(sim: Simulation, settings: StabilitySettings, engine: str, settle: bool)
         recent.append(ke)
 
         done = k >= n_samples
-        unstable = total > s.threshold
         resting = t >= s.burn_in - 1e-12 and _at_rest(recent, s.rest_energy)
-        certain = done or (
-            s.early_stop
-            and (unstable or (resting and total + (n_samples - k) * max(recent) <= s.threshold))
-        )
-        if certain and (resting or not settle):
+        if settle and not resting:
+            continue  # a settling run stops only at rest
+        # the most the statistic can still reach, asked only at rest (as in the early stop)
+        bound = total + (n_samples - k) * max(recent) if resting else math.inf
+        for j, threshold in enumerate(thresholds):
+            certain = done or (
+                s.early_stop and (total > threshold or (resting and bound <= threshold))
+            )
+            if j not in results and certain and (resting or not settle):
+                results[j] = result(threshold)
+        if len(results) == len(thresholds):
             break
-    return StabilityResult(
-        stable=total <= s.threshold,
-        energy=total,
-        final_poses=sim.poses(),
-        engine=engine,
-        stopped_early=k < n_samples,
-    )
+    return tuple(results[j] if j in results else result(th) for j, th in enumerate(thresholds))
