@@ -316,3 +316,16 @@ def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(
     preds["b"] = toy_predictions("b", seed=8, n_problems=n)  # other predictions: b's fits anew
     analyse(preds, data, n_samples=100, seed=4, cache=cache)
     assert (cache.stats.hits, cache.stats.misses) == (6, 10)
+
+
+def test_an_se_wider_than_the_parameters_range_is_not_reported():
+    """A flat likelihood's numerical Hessian has a sign of noise: on Exp 1 the two symbolic
+    variants' beta (one fit, 17.25 in [0, 50], profile interval [0, 50]) read an SE of 35334.6
+    in one and none in the other, and which one flipped across CPUs. Such an SE, like one at a
+    bound, is reported as missing."""
+    from cogmodel.fitting.fit import _locates
+
+    assert _locates(17.25, (0.0, 50.0), 3.0)
+    assert not _locates(17.25, (0.0, 50.0), 35334.6)
+    assert not _locates(17.25, (0.0, 50.0), float("nan"))
+    assert not _locates(50.0, (0.0, 50.0), 1.0)

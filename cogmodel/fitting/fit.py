@@ -41,6 +41,15 @@ def _at_bound(value: float, bounds: tuple[float, float]) -> bool:
     return bool(np.isclose(value, bounds[0], atol=1e-6) or np.isclose(value, bounds[1], atol=1e-6))
 
 
+def _locates(value: float, bounds: tuple[float, float], se: float) -> bool:
+    """Whether an SE means something: not at a bound (the Hessian there is one-sided) and no
+    wider than the parameter's whole range. A wider one comes from a flat likelihood, whose
+    numerical Hessian's sign is noise: on Exp 1 the two symbolic variants' beta (one fit, 17.25
+    in [0, 50]) read an SE of 35334.6 in one and none in the other, and which one flipped
+    across CPUs; the profile interval, the whole range, says what the data say."""
+    return not _at_bound(value, bounds) and bool(se <= bounds[1] - bounds[0])
+
+
 def fit(spec: FitSpec, intervals: bool = True) -> Fit:
     """Maximum-likelihood fit: grid (and :func:`refine` on the beta path), then statsmodels
     (scipy L-BFGS-B, bounded); ``intervals`` adds each free parameter's profile interval."""
@@ -65,7 +74,7 @@ def fit(spec: FitSpec, intervals: bool = True) -> Fit:
             params = start
     names = spec.param_names
     se = {
-        n: float("nan") if _at_bound(v, b) else float(s)
+        n: float(s) if _locates(v, b, s) else float("nan")
         for n, v, b, s in zip(names, params, spec.bounds, bse, strict=True)
     }
     p = spec.predict(params)
