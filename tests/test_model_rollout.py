@@ -106,7 +106,7 @@ def test_symbolic_variants_compute_no_geometry(
         raise AssertionError("geometry was computed for a symbolic variant")
 
     monkeypatch.setattr(rollout, "advance", forbidden)
-    monkeypatch.setattr(parts, "check_stability", forbidden)
+    monkeypatch.setattr(parts, "check_thresholds", forbidden)
     run = run_model([problem_set.problem(8)], [SYMBOLIC_EFFICIENT], cache_dir=tmp_path)
     assert run.predictions["symbolic-efficient"].solutions[0].cost
 

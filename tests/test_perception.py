@@ -263,26 +263,27 @@ def test_perceived_stabilities_together_are_each_as_alone() -> None:
     assert len(set(together)) == 3  # configuration 27: each threshold stops elsewhere
 
 
-def test_a_rollout_samples_sibling_thresholds_together_as_each_alone(tmp_path) -> None:
-    """Rollouts given the curve's three noisy physics (as a task of ``cogmodel multiverse``
-    is) give every plan the outcome a rollout of each physics alone gives."""
-    problem = load_problems().problem(4)
+def test_a_rollout_checks_sibling_thresholds_together_as_each_alone(tmp_path) -> None:
+    """Rollouts given the curve's physics at three thresholds, DART and DART under noise (as a
+    task of ``cogmodel multiverse`` is), give every plan the outcome a rollout of each physics
+    alone gives: problem 8's plans fall and recover, so settled verdicts are shared too."""
+    problem = load_problems().problem(8)
     variant = PRESETS["full-efficient-noisy"]
     executions = [
-        replace(
-            variant.execution,
-            physics=replace(
-                variant.physics, stability=replace(variant.physics.stability, threshold=t)
-            ),
-        )
+        replace(variant.execution, physics=Physics(DART, StabilitySettings(threshold=t), p))
         for t in THRESHOLDS
+        for p in (Perception(), None)
     ]
     plans = variant.plan_set.solve(problem).plans
     together = Rollouts(problem, Cache(tmp_path / "together"), (e.physics for e in executions))
     alone_cache = Cache(tmp_path / "alone")
+    falls = 0
     for e in executions:
         alone = Rollouts(problem, alone_cache)
         for plan in plans:
             expected = alone.outcome(plan, variant.plan_set, e)
             assert together.outcome(plan, variant.plan_set, e) == expected, (e.physics, plan)
-    assert together._perceived  # and it did sample them together
+            falls += len(expected.falls)
+    assert falls > 0
+    kinds = {kind for (kind, _), _, _ in together._by_thresholds}
+    assert kinds == {"verdict", "perceived"}  # and it did check them together

@@ -20,7 +20,7 @@ from cogmodel.physics import (
     Perception,
     StabilityResult,
     StabilitySettings,
-    check_stability,
+    check_thresholds,
     perceived_stabilities,
 )
 from cogmodel.scene import Problem, Scene
@@ -125,17 +125,17 @@ class Physics:
         return NO_ENGINE if self.engine is None else self.engine.name
 
     def perceive(
-        self, scene: Scene, held: frozenset[str], thresholds: tuple[float, ...] | None = None
+        self, scene: Scene, held: frozenset[str], thresholds: tuple[float, ...]
     ) -> tuple[PerceivedStability, ...]:
-        """The configuration's P(stable) under this physics' perception (which must be set),
-        at its own threshold, or at each of ``thresholds`` (the physics alike but for the
-        threshold, sampled together: :func:`~cogmodel.physics.perceived_stabilities`)."""
+        """The configuration's P(stable) under this physics' perception (which must be set) at
+        each of ``thresholds`` in place of its own, sampled together, each as alone
+        (:func:`~cogmodel.physics.perceived_stabilities`)."""
         if self.engine is None or self.perception is None:
             raise ValueError("Physics.perceive needs an engine and a perception")
         return perceived_stabilities(
             scene,
             self.perception,
-            (self.stability.threshold,) if thresholds is None else thresholds,
+            thresholds,
             engine=self.engine,
             held=held,
             settings=self.stability,
@@ -143,10 +143,17 @@ class Physics:
 
     def check(self, scene: Scene, held: frozenset[str]) -> StabilityResult:
         """The configuration's verdict, simulated on to rest if it falls (the settled poses)."""
+        return self.check_at(scene, held, (self.stability.threshold,))[0]
+
+    def check_at(
+        self, scene: Scene, held: frozenset[str], thresholds: tuple[float, ...]
+    ) -> tuple[StabilityResult, ...]:
+        """:meth:`check` at each of ``thresholds`` in place of its own, from one simulation,
+        each as alone (:func:`~cogmodel.physics.check_thresholds`)."""
         if self.engine is None:
             raise ValueError("Physics(engine=None) checks nothing")
-        return check_stability(
-            scene, engine=self.engine, held=held, settle=True, settings=self.stability
+        return check_thresholds(
+            scene, thresholds, engine=self.engine, held=held, settle=True, settings=self.stability
         )
 
 

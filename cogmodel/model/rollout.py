@@ -185,14 +185,15 @@ class Rollouts:
     def __init__(self, problem: Problem, cache: Cache, physics: Iterable[Physics] = ()) -> None:
         self.problem = problem
         self.cache = cache
-        # the thresholds of the perceiving ``physics``, by physics up to the threshold
-        self._thresholds: dict[Physics, set[float]] = {}
+        # the thresholds of ``physics``, by what is shared across them (see _by_threshold)
+        self._thresholds: dict[tuple[str, Physics], set[float]] = {}
         for p in physics:
-            if p.perception is not None:
-                self._thresholds.setdefault(_sampled_alike(p), set()).add(p.stability.threshold)
-        self._perceived: dict[
-            tuple[Physics, Scene, frozenset[str]], dict[float, PerceivedStability]
-        ] = {}
+            if p.engine is None:
+                continue
+            kinds = ("verdict", "perceived") if p.perception is not None else ("verdict",)
+            for kind in kinds:
+                self._thresholds.setdefault(_alike(kind, p), set()).add(p.stability.threshold)
+        self._by_thresholds: dict[tuple, dict[float, object]] = {}
         self._worlds: dict[FixRule, World] = {}
         self._base = content_key("rollout", problem, rollout_code())
         self._solve = segment_solver(cache)
@@ -304,7 +305,7 @@ class Rollouts:
         if (body, physics, node) not in self._checks:
             self._checks[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("stability", body.robot, body.geometry, node, physics),
-                lambda: _judge(physics, state, state, self._perceive(physics, state)),
+                lambda: self._judge(physics, state, state),
             )
         return self._checks[body, physics, node]
 
@@ -320,45 +321,48 @@ class Rollouts:
         if (body, physics, node) not in self._lifts:
             self._lifts[body, physics, node] = self.cache.get_or_compute_key(
                 self._key("lift-stability", body.robot, body.geometry, node, physics),
-                lambda: _judge(physics, up, state, self._perceive(physics, up)),
+                lambda: self._judge(physics, up, state),
             )
         return self._lifts[body, physics, node]
 
-    def _perceive(self, physics: Physics, state: MotionState) -> PerceivedStability | None:
-        """The configuration's P(stable) under the physics' perception (None without one),
-        sampled with the other thresholds of physics alike (memoised)."""
-        if physics.perception is None:
-            return None
-        alike = _sampled_alike(physics)
-        key = (alike, state.scene, state.held)
+    def _judge(self, physics: Physics, state: MotionState, resume: MotionState) -> Check:
+        """The check of ``state``'s configuration (with its P(stable) if the physics has a
+        perception); if it fell, the plan resumes from ``resume`` with the free blocks where
+        they settled."""
+        scene, held = state.scene, state.held
+        perceived = None
+        if physics.perception is not None:
+            perceived = self._by_threshold("perceived", physics, state)
+        verdict = self._by_threshold("verdict", physics, state)
+        moved = displaced(scene, verdict.final_scene(scene), held)
+        if verdict.stable and not moved:
+            return Check(False, resume, verdict, moved, perceived)
+        settled = verdict.settled_scene(scene, held)
+        return Check(True, with_scene(resume, settled), verdict, moved, perceived)
+
+    def _by_threshold(self, kind: str, physics: Physics, state: MotionState):
+        """The configuration's ``verdict`` (:meth:`Physics.check`) or ``perceived`` P(stable)
+        (:meth:`Physics.perceive`) at the physics' threshold, computed at once with the other
+        thresholds of the physics alike that the caller listed, each exactly as alone
+        (memoised per configuration)."""
+        alike = _alike(kind, physics)
         own = physics.stability.threshold
-        known = self._perceived.setdefault(key, {})
+        known = self._by_thresholds.setdefault((alike, state.scene, state.held), {})
         if own not in known:
             thresholds = tuple(sorted({own, *self._thresholds.get(alike, ())} - set(known)))
-            found = physics.perceive(state.scene, state.held, thresholds)
+            compute = physics.check_at if kind == "verdict" else physics.perceive
+            found = compute(state.scene, state.held, thresholds)
             known.update(zip(thresholds, found, strict=True))
         return known[own]
 
 
-def _sampled_alike(physics: Physics) -> Physics:
-    """The physics up to its threshold (set to the default) and lift checks: those alike here
-    draw and simulate their perceived samples together."""
+def _alike(kind: str, physics: Physics) -> tuple[str, Physics]:
+    """What a ``verdict`` or a ``perceived`` P(stable) depends on besides the threshold: the
+    physics with its threshold set to the default and no lift checks, and for a verdict no
+    perception either (a noisy physics' unperturbed verdict is the plain engine's)."""
     stability = replace(physics.stability, threshold=StabilitySettings().threshold)
-    return replace(physics, stability=stability, check_lifts=False)
-
-
-def _judge(
-    physics: Physics, state: MotionState, resume: MotionState, perceived: PerceivedStability | None
-) -> Check:
-    """The check of ``state``'s configuration (``perceived``: its P(stable) under the
-    physics' perception, if it has one); if it fell, the plan resumes from ``resume`` with the
-    free blocks where they settled."""
-    verdict = physics.check(state.scene, state.held)
-    moved = displaced(state.scene, verdict.final_scene(state.scene), state.held)
-    if verdict.stable and not moved:
-        return Check(False, resume, verdict, moved, perceived)
-    settled = verdict.settled_scene(state.scene, state.held)
-    return Check(True, with_scene(resume, settled), verdict, moved, perceived)
+    perception = physics.perception if kind == "perceived" else None
+    return kind, replace(physics, stability=stability, check_lifts=False, perception=perception)
 
 
 def executed_motion(
