@@ -285,5 +285,5 @@ def test_a_rollout_checks_sibling_thresholds_together_as_each_alone(tmp_path) ->
             assert together.outcome(plan, variant.plan_set, e) == expected, (e.physics, plan)
             falls += len(expected.falls)
     assert falls > 0
-    kinds = {kind for (kind, _), _, _ in together._by_thresholds}
+    kinds = {kind for (kind, _), _, _ in together._shared}
     assert kinds == {"verdict", "perceived"}  # and it did check them together

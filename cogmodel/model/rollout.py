@@ -177,9 +177,11 @@ class Rollouts:
     Geometric steps are memoised per (body, node), so plans with a common prefix share their
     motion in every plan set and physics; stability verdicts per (body, physics, node). Both also
     go to the disk cache under the problem's content hash, the node and the parts. ``physics``
-    lists the physics parts the caller will ask about: a configuration's P(stable) under
-    perceiving physics that differ only in their threshold is sampled once for all of them
-    (each threshold's exactly as alone: :func:`~cogmodel.physics.perceived_stabilities`).
+    lists the physics parts the caller will ask about: a configuration's unperturbed verdict,
+    and its P(stable) under a perception, is computed once for all the thresholds of physics
+    that differ only in their threshold (and, for the verdict, in their perception), each
+    threshold's exactly as alone (:func:`~cogmodel.physics.check_thresholds`,
+    :func:`~cogmodel.physics.perceived_stabilities`).
     """
 
     def __init__(self, problem: Problem, cache: Cache, physics: Iterable[Physics] = ()) -> None:
@@ -193,7 +195,7 @@ class Rollouts:
             kinds = ("verdict", "perceived") if p.perception is not None else ("verdict",)
             for kind in kinds:
                 self._thresholds.setdefault(_alike(kind, p), set()).add(p.stability.threshold)
-        self._by_thresholds: dict[tuple, dict[float, object]] = {}
+        self._shared: dict[tuple, dict[float, StabilityResult | PerceivedStability]] = {}
         self._worlds: dict[FixRule, World] = {}
         self._base = content_key("rollout", problem, rollout_code())
         self._solve = segment_solver(cache)
@@ -340,14 +342,16 @@ class Rollouts:
         settled = verdict.settled_scene(scene, held)
         return Check(True, with_scene(resume, settled), verdict, moved, perceived)
 
-    def _by_threshold(self, kind: str, physics: Physics, state: MotionState):
+    def _by_threshold(
+        self, kind: str, physics: Physics, state: MotionState
+    ) -> StabilityResult | PerceivedStability:
         """The configuration's ``verdict`` (:meth:`Physics.check`) or ``perceived`` P(stable)
         (:meth:`Physics.perceive`) at the physics' threshold, computed at once with the other
         thresholds of the physics alike that the caller listed, each exactly as alone
         (memoised per configuration)."""
         alike = _alike(kind, physics)
         own = physics.stability.threshold
-        known = self._by_thresholds.setdefault((alike, state.scene, state.held), {})
+        known = self._shared.setdefault((alike, state.scene, state.held), {})
         if own not in known:
             thresholds = tuple(sorted({own, *self._thresholds.get(alike, ())} - set(known)))
             compute = physics.check_at if kind == "verdict" else physics.perceive
