@@ -44,7 +44,7 @@ from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
 from cogmodel.fitting.analysis import fitting_code, prediction_content
 from cogmodel.fitting.blas import one_blas_thread
-from cogmodel.fitting.bootstrap import BootstrapFit, Comparison, compare, draw, refit
+from cogmodel.fitting.bootstrap import R_TIE, BootstrapFit, Comparison, compare, draw, refit
 from cogmodel.fitting.crossval import cross_validate
 from cogmodel.fitting.data import Observations, experiments
 from cogmodel.fitting.fit import fit
@@ -304,12 +304,20 @@ class ClaimResult:
     difference: float
     cv_difference: float
     p: float
-    #: The two variants predict alike here (their difference is rounding): no test, no claim.
+    #: The two variants predict alike here, on the data and on every resample: no test.
     identical: bool = False
 
     @property
+    def alike(self) -> bool:
+        """The two variants predict alike, or their r on the data differ by rounding only
+        (:data:`~cogmodel.fitting.bootstrap.R_TIE`): where both fits reach beta = 0 at one
+        lapse, the difference is about 1e-16, and its sign, which moved across CPUs, is no
+        evidence either way. No claim holds where the two are alike."""
+        return self.identical or bool(abs(self.difference) <= R_TIE)
+
+    @property
     def holds(self) -> bool:
-        return not self.identical and bool(self.difference > 0)
+        return not self.alike and bool(self.difference > 0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -369,7 +377,7 @@ class Multiverse:
                     ]
                     if mine:
                         k = sum(c.holds for c in mine)
-                        cells[claim.name] = (k, len(mine), sum(c.identical for c in mine))
+                        cells[claim.name] = (k, len(mine), sum(c.alike for c in mine))
                 out.append((name, option, cells))
         return out
 
@@ -382,7 +390,7 @@ class Multiverse:
                 continue
             k = sum(c.holds for c in mine)
             m = sum(c.holds and c.p < 0.05 for c in mine)
-            ties = sum(c.identical for c in mine)
+            ties = sum(c.alike for c in mine)
             exp = mine[0].experiment
             same = f"; in {ties} the two predict alike" if ties else ""
             out.append(
@@ -549,8 +557,8 @@ def markdown(result: Multiverse, command: str = "") -> str:
         "to each experiment (beta = 1 and no lapse is the paper's formula, with nothing fitted), "
         "cross-validated (leave one problem out) and bootstrapped "
         f"({result.n_samples} paired resamples, seed {result.seed}); a claim holds when "
-        "full-efficient's r exceeds the other variant's, and p is the one-sided p of the "
-        "bootstrap test centred at the observed difference.",
+        f"full-efficient's r exceeds the other variant's by more than rounding ({R_TIE:g}), "
+        "and p is the one-sided p of the bootstrap test centred at the observed difference.",
         "",
         "## Claims",
         "",

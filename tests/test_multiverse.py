@@ -177,3 +177,14 @@ def test_the_by_choice_counts_split_each_claim_by_the_options_the_run_varied():
     table = "\n".join(mv._by_choice_table(run))
     assert "| `physics` = none | 0 of 1 (1) |" in table
     assert "| `threshold` = 0.05 | 1 of 1 |" in table
+
+
+def test_a_difference_of_rounding_is_no_claim_either_way():
+    """Where both fits reach beta = 0 at one lapse, full-efficient's r and the other's differ by
+    about 1e-16, of either sign across CPUs: the two count as alike, never as holding."""
+    spec = mv.Specification(physics="none")
+    claim = mv.CLAIMS[0]
+    for d in (2.2e-16, -1.1e-16):
+        tie = mv.ClaimResult(claim, "online", spec, d, d, 0.13)
+        assert tie.alike and not tie.holds
+    assert mv.ClaimResult(claim, "online", spec, 1e-3, 1e-3, 0.3).holds

@@ -237,6 +237,11 @@ class DifferenceTest:
     identical: bool
 
 
+#: Correlations closer than this are equal: their difference is rounding (the same fit reached
+#: through other arithmetic differs by about 1e-16, of either sign).
+R_TIE = 1e-12
+
+
 def difference_test(
     r_a: np.ndarray, r_b: np.ndarray, observed_a: float, observed_b: float, level: float = 0.95
 ) -> DifferenceTest:
@@ -256,9 +261,9 @@ def difference_test(
     used = diff[np.isfinite(diff)]
     lo, hi = percentile_ci(diff, level)
     same = bool(
-        np.isclose(observed_a, observed_b, rtol=0.0, atol=1e-12)
+        np.isclose(observed_a, observed_b, rtol=0.0, atol=R_TIE)
         and np.array_equal(np.isnan(r_a), np.isnan(r_b))
-        and np.allclose(used, 0.0, rtol=0.0, atol=1e-12)
+        and np.allclose(used, 0.0, rtol=0.0, atol=R_TIE)
     )
     nan = float("nan")
     if same or used.size == 0 or not np.isfinite(d):
