@@ -118,12 +118,12 @@ def test_samples_do_not_move_with_the_last_bits_of_the_poses() -> None:
             nudged = _nudged(s, direction)
             assert nudged != s
             assert perceived_stability(nudged, Perception(), engine=DART) == p, s.id
-        draw = _generator(Perception(), s, frozenset()).standard_normal(4)
+        draw = _generator(Perception(), as_read(s), frozenset()).standard_normal(4)
         moved = replace(
             s, blocks=tuple(b.moved(replace(b.pose, x=b.pose.x + 1e-3)) for b in s.blocks)
         )
         assert not np.array_equal(
-            _generator(Perception(), moved, frozenset()).standard_normal(4), draw
+            _generator(Perception(), as_read(moved), frozenset()).standard_normal(4), draw
         )
 
 
