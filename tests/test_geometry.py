@@ -92,6 +92,20 @@ def test_ik_meets_its_goal_in_forward_kinematics():
     assert abs(abs(rot[1, 1]) - 1.0) < 1e-3
 
 
+@pytest.mark.parametrize("arm", ARMS)
+def test_kinematics_along_a_path_is_darts_at_every_step(arm):
+    """The numpy chain that trajectory iterates use gives DART's poses and Jacobians, over the
+    whole joint range (both yaw signs, wrist flips), fingers and the other arm anywhere."""
+    rob = robot()
+    rng = np.random.default_rng(3)
+    Q = rob.lower + (rob.upper - rob.lower) * rng.random((64, rob.n))
+    got = rob.kinematics_along(Q, arm)
+    for t, q in enumerate(Q):
+        for mine, dart in zip(got, rob.kinematics(q, arm), strict=True):
+            np.testing.assert_allclose(mine[t], dart, rtol=0, atol=1e-14)
+    assert [a.shape for a in got] == [(64, 3), (64, 3, 3), (64, 3, 6), (64, 3, 6)]
+
+
 def test_plans_are_feasible_and_keep_joint_and_velocity_limits(fig3_two, swap_one):
     rob = robot()
     for _, _, motion in (fig3_two, swap_one):

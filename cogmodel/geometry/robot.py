@@ -104,8 +104,20 @@ def _box_body(body: dart.dynamics.BodyNode, size, mass: float, offset) -> None:
     body.setInertia(inertia)
 
 
+#: For a rotation about coordinate axis k, the two columns it mixes (u -> v is the positive turn).
+_OTHER_AXES = {0: (1, 2), 1: (2, 0), 2: (0, 1)}
+
 #: End-effector frame in the hand body: z = approach (-y in the zero pose), y = closing (+x).
 _EE_ROTATION = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, -1.0], [-1.0, 0.0, 0.0]])
+#: Its columns as (column of the hand body's rotation, sign).
+_EE_COLUMNS = tuple(
+    (int(np.flatnonzero(col)[0]), float(col[np.flatnonzero(col)[0]])) for col in _EE_ROTATION.T
+)
+
+
+def _along(cols: list[np.ndarray], offset: np.ndarray) -> np.ndarray:
+    """``rotation @ offset`` for a stack of rotations given by their columns (S, 3) each."""
+    return cols[0] * offset[0] + cols[1] * offset[1] + cols[2] * offset[2]
 
 
 def arm_chain(
@@ -206,6 +218,12 @@ class Robot:
             for arm in ARMS
         }
         self._q: bytes | None = None  # the positions last set, as bytes (cheap to compare)
+        #: Per arm, its joints' offsets (6, 3) and axes (the index of the coordinate axis).
+        self._chains = {
+            arm: (np.array(offsets), tuple(int(np.argmax(axis)) for axis in axes))
+            for arm in ARMS
+            for offsets, axes in [arm_chain(spec, arm)]
+        }
 
     def arm_dofs(self, arm: str) -> np.ndarray:
         return self._dofs[arm]
@@ -253,6 +271,53 @@ class Robot:
         rot = t.rotation()
         j = self.skeleton.getWorldJacobian(self.ee[arm], self.ee_offset)[:, self._dofs[arm]]
         return rot @ self.ee_offset + t.translation(), rot @ _EE_ROTATION, j[:3], j[3:]
+
+    def kinematics_along(
+        self, Q: np.ndarray, arm: str
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`kinematics` at every row of ``Q`` (S, 16) at once: (S, 3), (S, 3, 3),
+        (S, 3, 6), (S, 3, 6). A trajectory iterate needs all T + 1 steps, and a DART query per
+        step (30-60 us of binding overhead each) cost more than the arithmetic: this composes
+        the same chain (:func:`arm_chain`, the joints DART was built from; the torso is welded
+        without a rotation) in numpy, within 1e-14 of DART (a test compares them). Elementwise
+        arithmetic and ``math.cos`` only, no matrix products: numpy's go through BLAS, whose
+        kernels round differently on different CPUs."""
+        offsets, axes = self._chains[arm]
+        qa = np.asarray(Q, dtype=float)[:, self._dofs[arm]]
+        steps = len(qa)
+        angles = qa.ravel().tolist()
+        cos = np.array([math.cos(a) for a in angles]).reshape(qa.shape)
+        sin = np.array([math.sin(a) for a in angles]).reshape(qa.shape)
+        # Columns of the running rotation (each (S, 3)) and the running origin.
+        cols = [np.zeros((steps, 3)) for _ in range(3)]
+        for k in range(3):
+            cols[k][:, k] = 1.0
+        origin = np.zeros((steps, 3))
+        origin[:, 1] = self.spec.torso_y
+        origins = np.empty((steps, 3, 6))
+        jac_angular = np.empty((steps, 3, 6))
+        for j, (offset, axis) in enumerate(zip(offsets, axes, strict=True)):
+            origin = origin + _along(cols, offset)
+            origins[:, :, j] = origin
+            jac_angular[:, :, j] = cols[axis]  # the joint's world axis
+            # Post-multiplying by a rotation about a coordinate axis mixes the other two columns.
+            u, v = _OTHER_AXES[axis]
+            c, s = cos[:, j, None], sin[:, j, None]
+            cols[u], cols[v] = c * cols[u] + s * cols[v], c * cols[v] - s * cols[u]
+        p = origin + _along(cols, self.ee_offset)
+        r = p[:, :, None] - origins  # (S, 3, 6): from each joint to the grasp centre
+        w = jac_angular
+        jac_linear = np.stack(
+            [
+                w[:, 1] * r[:, 2] - w[:, 2] * r[:, 1],
+                w[:, 2] * r[:, 0] - w[:, 0] * r[:, 2],
+                w[:, 0] * r[:, 1] - w[:, 1] * r[:, 0],
+            ],
+            axis=1,
+        )
+        # The end-effector frame's columns are signed columns of the hand body's (exactly).
+        ee = np.stack([sign * cols[k] for k, sign in _EE_COLUMNS], axis=2)
+        return p, ee, jac_angular, jac_linear
 
     def home(self) -> np.ndarray:
         """A relaxed posture: hands open, pointing down 0.28 m above x = +-0.22 in the plane y = 0.

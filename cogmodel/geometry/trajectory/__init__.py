@@ -7,7 +7,8 @@ iteration solves a quadratic program around the previous trajectory:
   motion starts and ends at rest), plus a penalty keeping a loaded hand's closing axis along
   world y, so that held blocks stay in the image plane (checked: at most ``out_of_plane`` rad);
 * joint position and velocity limits; the start fixed; a trust region around the last iterate;
-* forward kinematics linearised with DART's Jacobians: the hand at its keyframe pose at the end
+* forward kinematics linearised with DART's Jacobians (the skeleton's chain, evaluated for
+  every step at once, see ``Robot.kinematics_along``): the hand at its keyframe pose at the end
   (position and orientation), and at a depart and an arrive waypoint (lift off / approach along
   the grasp direction) ``k`` steps from either end;
 * linearised half-spaces keeping the palm and wrist spheres (``clearance`` away), and every

@@ -58,11 +58,7 @@ class ArmPath:
         rob = robot()
         self.dofs = rob.arm_dofs(am.arm)
         self.qa = Q[:, self.dofs]
-        frames = [rob.kinematics(q, am.arm) for q in Q]
-        self.p = np.array([f[0] for f in frames])
-        self.rot = np.array([f[1] for f in frames])
-        self.ja = np.array([f[2] for f in frames])
-        self.jl = np.array([f[3] for f in frames])
+        self.p, self.rot, self.ja, self.jl = rob.kinematics_along(Q, am.arm)
         approach = self.rot[:, :, 2]
         self.hand = np.stack(
             [self.p[:, 0], self.p[:, 2], np.arctan2(approach[:, 0], -approach[:, 2])], axis=1
@@ -207,5 +203,5 @@ class EndPoses:
         self.rot = np.zeros((len(Q), 3, 3))
         self.ja = np.zeros((len(Q), 3, 6))
         self.jl = np.zeros((len(Q), 3, 6))
-        for t in steps:
-            self.p[t], self.rot[t], self.ja[t], self.jl[t] = rob.kinematics(Q[t], am.arm)
+        at = list(steps)
+        self.p[at], self.rot[at], self.ja[at], self.jl[at] = rob.kinematics_along(Q[at], am.arm)

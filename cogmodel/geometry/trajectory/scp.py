@@ -105,7 +105,8 @@ def _effort(spec: SegmentSpec, Q: np.ndarray) -> float:
 
 def _hand_poses(Q: np.ndarray, arm: str) -> np.ndarray:
     """(T+1, 3): the arm's planar hand pose (x, z, phi) at every step."""
-    poses = [planar_hand(*robot().hand_pose(q, arm)) for q in Q]
+    positions, rotations, _, _ = robot().kinematics_along(Q, arm)
+    poses = [planar_hand(p, r) for p, r in zip(positions, rotations, strict=True)]
     return np.array([(p.x, p.z, p.angle) for p in poses])
 
 
