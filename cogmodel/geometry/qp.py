@@ -10,9 +10,11 @@ things are left out of the usual ``Problem.solve``:
 * cvxpy's mapping of every primal and dual value back onto its expressions (2 ms of a 14 ms
   trajectory solve): the caller reads one variable's value;
 * the parts of the program that cannot matter (:func:`reduce`): explicit zeros (the dense
-  Jacobian rows are half zeros), rows without coefficients, and variables that only bound
-  themselves (the elastic slack of a void collision row), which would otherwise go through
-  every interior-point iteration.
+  Jacobian rows are half zeros), rows without coefficients, variables that an equality fixes
+  (the path's start; the planarity residuals of an arm without a load) and variables that
+  then only bound themselves (the elastic slack of a void collision row, the tilt of an
+  empty hand), which would otherwise go through every interior-point iteration, whose cost
+  grows with the program's rows and columns (an empty arm's planarity terms were a fifth).
 
 A new Clarabel solver each time: a reused one keeps the equilibration of its first data, which
 made results depend on the order plans were solved in (reports must not).
@@ -20,6 +22,7 @@ made results depend on the order plans were solved in (reports must not).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -63,8 +66,9 @@ _SOLVED = ("optimal", "optimal_inaccurate")
 
 @dataclass(frozen=True)
 class Reduced:
-    """A conic program ``min 1/2 x'Px + c'x  s.t.  Ax + s = b``, s in ``zero`` equalities then
-    ``nonneg`` inequalities, with the columns of the original it keeps (the others are 0)."""
+    """A conic program ``min 1/2 x'Px + c'x + offset  s.t.  Ax + s = b``, s in ``zero``
+    equalities then ``nonneg`` inequalities, with the columns of the original it keeps, the
+    columns it fixed and their values (the others are 0)."""
 
     P: sparse.csc_matrix
     c: np.ndarray
@@ -73,14 +77,28 @@ class Reduced:
     zero: int
     nonneg: int
     columns: np.ndarray
+    fixed: np.ndarray
+    values: np.ndarray
+    offset: float = 0.0
+
+    def expand(self, x: np.ndarray, n: int) -> np.ndarray:
+        """The original program's variables (n,) from a solution ``x`` of this one."""
+        out = np.zeros(n)
+        out[self.columns] = x
+        out[self.fixed] = self.values
+        return out
 
 
 def reduce(
     P: sparse.spmatrix, c: np.ndarray, A: sparse.spmatrix, b: np.ndarray, zero: int, nonneg: int
 ) -> Reduced:
     """Drop what cannot change the optimum of ``min 1/2 x'Px + c'x, Ax + s = b, s in
-    {0}^zero x R+^nonneg`` (any further rows, other cones, are kept as they are):
+    {0}^zero x R+^nonneg`` (any further rows, other cones, are kept as they are; ``P``
+    symmetric, both triangles):
 
+    * a variable that an equality row fixes alone (x_j = b_i / a_ij) is substituted: the start
+      of a trajectory, and the planarity residuals of an arm without a load (their rows are
+      zero), whose elastic tilts then bound only themselves;
     * a variable x_j that appears in no quadratic term, has c_j >= 0, and whose every row is
       an inequality on x_j alone that x_j = 0 satisfies (b >= 0), one of them x_j >= 0: its
       optimum is 0 whatever the other variables do;
@@ -91,30 +109,53 @@ def reduce(
     m, n = A.shape
     rows = A.indices
     cols = np.repeat(np.arange(n), np.diff(A.indptr))
+    # Substitution: the first equality row with a single coefficient in a column fixes it.
+    single = np.flatnonzero((rows < zero) & (np.bincount(rows, minlength=m)[rows] == 1))
+    fixed, first = np.unique(cols[single], return_index=True)
+    fixing = rows[single[first]]
+    values = b[fixing] / A.data[single[first]]
+    P = sparse.csc_matrix(P)
+    P.eliminate_zeros()
+    offset = 0.0
+    if len(fixed):
+        x = np.zeros(n)
+        x[fixed] = values
+        b = b - A @ x
+        b[fixing] = 0.0  # their rows go (exactly satisfied, whatever the rounding above)
+        Px = P @ x
+        # Exactly rounded sums (no BLAS dot, whose kernels round differently across CPUs).
+        offset = 0.5 * math.fsum(values * Px[fixed]) + math.fsum(values * c[fixed])
+        c = c + Px
+    free = np.ones(n, dtype=bool)
+    free[fixed] = False
+    present = free[cols]
+    rows, cols, data = rows[present], cols[present], A.data[present]
     row_count = np.bincount(rows, minlength=m)
     inequality = (rows >= zero) & (rows < zero + nonneg)
     alone = inequality & (row_count[rows] == 1) & (b[rows] >= 0)
     blocked = np.bincount(cols[~alone], minlength=n) > 0
-    bounded = np.bincount(cols[alone & (A.data < 0) & (b[rows] == 0)], minlength=n) > 0
-    P = sparse.csc_matrix(P)
-    P.eliminate_zeros()
+    bounded = np.bincount(cols[alone & (data < 0) & (b[rows] == 0)], minlength=n) > 0
     quadratic = np.diff(P.indptr) > 0  # a column of P, or (below) a row of it
     quadratic[P.indices] = True
     idle = bounded & ~blocked & ~quadratic & (c >= 0)
-    columns = np.flatnonzero(~idle)
+    columns = np.flatnonzero(free & ~idle)
     A = A[:, columns]
     index = np.arange(m)
     empty = np.bincount(A.indices, minlength=m) == 0
     dropped = empty & (index >= zero) & (index < zero + nonneg) & (b >= 0)
+    dropped[fixing] = True
     keep = np.flatnonzero(~dropped)
     return Reduced(
         P[columns][:, columns].tocsc(),
         c[columns],
         A[keep].tocsc(),
         b[keep],
-        zero,
-        nonneg - int(dropped.sum()),
+        zero - int(dropped[:zero].sum()),
+        nonneg - int(dropped[zero : zero + nonneg].sum()),
         columns,
+        fixed,
+        values,
+        offset,
     )
 
 
@@ -194,6 +235,5 @@ def solve_data(data: Data) -> Solution:
         return Solution(f"solver error: Clarabel {result.status}")
     if status not in _SOLVED:
         return Solution(status)
-    x = np.zeros(len(data.c))
-    x[red.columns] = result.x
-    return Solution(status, x[data.read], result.obj_val + data.offset)
+    x = red.expand(np.asarray(result.x), len(data.c))
+    return Solution(status, x[data.read], result.obj_val + red.offset + data.offset)
