@@ -33,16 +33,22 @@ from scipy import sparse
 if TYPE_CHECKING:
     import cvxpy as cp
 
-#: Clarabel converges to a 1e-9 duality gap and feasibility, with iterative refinement of its
-#: KKT solves (its default): the SCP's accept/reject decisions and the polishing's stationary
-#: point should not depend on how accurately a program happened to be solved. (On problem 7
-#: the looser 1e-6 without refinement also kept every segment's effort within 1.2e-7 across
-#: BLAS kernels once collision rows broke ties canonically, see ``collision.TIE``; the tighter
-#: programs cost no more CPU, since they save SCP iterations: 743 programs instead of 865.)
+#: Clarabel converges to a 1e-9 duality gap and feasibility: the SCP's accept/reject decisions
+#: and the polishing's stationary point should not depend on how accurately a program happened
+#: to be solved. (On problem 7 the looser 1e-6 also kept every segment's effort within 1.2e-7
+#: across BLAS kernels once collision rows broke ties canonically, see ``collision.TIE``; the
+#: tighter programs cost no more CPU, since they save SCP iterations: 743 programs instead of
+#: 865.) Without iterative refinement of its KKT solves (on by default): the stopping test is
+#: on the residuals of the data themselves, which refinement does not loosen or tighten, and it
+#: was a third of Clarabel's time. Measured on 102 programs of problem 7 and 300 segments of
+#: problem 26: the same statuses and segment verdicts, solutions within 5e-6 rad of the refined
+#: ones (two exact formulations of one program, see :func:`reduce`, differ by up to 8e-5 rad at
+#: this tolerance) and efforts within 1.7e-4.
 CLARABEL_SETTINGS = {
     "tol_gap_abs": 1e-9,
     "tol_gap_rel": 1e-9,
     "tol_feas": 1e-9,
+    "iterative_refinement_enable": False,
 }
 
 
