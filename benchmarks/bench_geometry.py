@@ -124,13 +124,20 @@ def recorded(plan, problem):
 def build_seconds(plans) -> float:
     """Seconds our solver spends once per process on these plans: building the programs they
     need (their sparsity patterns), and any other first-call work: a first pass over the plans
-    minus a second, cold one (caches cleared)."""
-    t0 = time.perf_counter()
-    for plan, problem in plans:
-        execute(plan, problem)
-    first = time.perf_counter() - t0
-    second = sum(ours(plan, problem)[0] for plan, problem in plans)
-    return max(0.0, first - second)
+    minus a second, each plan solved cold (caches cleared) in both. In this process's CPU
+    time: on a shared machine the difference of two wall times is mostly the other processes'
+    noise (it read 0 s beside a ``make multiverse``)."""
+
+    def one_pass() -> float:
+        t0 = time.process_time()
+        for plan, problem in plans:
+            trajectory_module.solve_segment.cache_clear()
+            ik_module._cached.cache_clear()
+            execute(plan, problem)
+        return time.process_time() - t0
+
+    first = one_pass()
+    return max(0.0, first - one_pass())
 
 
 def komo(plan, problem, motion, specs, init):
