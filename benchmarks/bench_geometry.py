@@ -77,10 +77,15 @@ class Row(NamedTuple):
     one_ratio: float  # one_s / komo_s likewise
 
 
-def ours(plan, problem) -> tuple[float, object]:
-    """Cold wall time (s) of our solver on the plan, and its motion."""
+def _cold() -> None:
+    """Forget the solved segments and keyframe IK: the next plan is solved from scratch."""
     trajectory_module.solve_segment.cache_clear()
     ik_module._cached.cache_clear()
+
+
+def ours(plan, problem) -> tuple[float, object]:
+    """Cold wall time (s) of our solver on the plan, and its motion."""
+    _cold()
     t0 = time.perf_counter()
     m = execute(plan, problem)
     return time.perf_counter() - t0, m
@@ -131,8 +136,7 @@ def build_seconds(plans) -> float:
     def one_pass() -> float:
         t0 = time.process_time()
         for plan, problem in plans:
-            trajectory_module.solve_segment.cache_clear()
-            ik_module._cached.cache_clear()
+            _cold()
             execute(plan, problem)
         return time.process_time() - t0
 
