@@ -22,8 +22,8 @@ For the minimal one-hand and two-hand plans (the paper's efficient plan set) of 
   this column is the like-for-like speed, the first the model's cost);
 
 The two solvers take turns on each plan, ``REPEATS`` times (fewer once KOMO has spent
-``SLOW_PLAN`` seconds on it), and each one's fastest run counts; "own" is KOMO's own
-feasibility flag, beside our ruler's verdict.
+``SLOW_PLAN`` seconds on it), and each one's fastest run counts (KOMO seeded alike in every
+repeat, ``KOMO_SEED``); "own" is KOMO's own feasibility flag, beside our ruler's verdict.
 Targets on the jointly feasible plans (reported, not tuned for): median ratio ours/KOMO <= 0.5,
 worst <= 1.0.
 
@@ -53,6 +53,8 @@ REPEATS = 5
 #: Seconds of KOMO runs on one plan after which it is not repeated further (at least once): a
 #: plan KOMO spends a minute on would otherwise take the benchmark five.
 SLOW_PLAN = 15.0
+#: rai's random seed, set before each KOMO solve.
+KOMO_SEED = 0
 #: Targets on the jointly feasible plans (issue 18): median and worst ratio ours/KOMO.
 TARGET_MEDIAN, TARGET_WORST = 0.5, 1.0
 
@@ -150,6 +152,9 @@ def komo(plan, problem, motion, specs, init):
     from komo_problem import judge, komo_problem, komo_trajectory, rai_config
 
     C = rai_config(problem)
+    # rai draws random numbers while solving (unseeded, three runs of one plan took 14, 15 and
+    # 20 evaluations): seeded, each repeat is the same computation.
+    ry.rnd_seed(KOMO_SEED)
     t0 = time.perf_counter()
     K = komo_problem(C, problem, plan, motion, specs, init)
     solver = ry.NLP_Solver(K.nlp(), verbose=0)

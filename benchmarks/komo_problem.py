@@ -17,8 +17,9 @@ ours) and, phase by phase, the same problem:
   above the table, each carried block against the blocks at rest and the table (``tolerance``,
   exempt where ours is: while it lifts off or sets down), the two hands' loads against each
   other and each palm and wrist against the other hand's load, and the two palms
-  ``separation`` apart; joint limits; a loaded hand's closing axis within our tilt bound of
-  world y (its two off-plane components within ``out_of_plane / sqrt 2``);
+  ``separation`` apart; joint limits, and our velocity limits (each joint's change per step,
+  which our ruler checks); a loaded hand's closing axis within our tilt bound of world y (its
+  two off-plane components within ``out_of_plane / sqrt 2``);
 * initialised like ours: with our SCP's first initial guess of each segment (piecewise linear
   in the joints through the IK solutions of the keyframes, the waypoints and a via point above
   the obstacles, with two loaded hands passing each other), computed outside KOMO's time. Ours
@@ -192,8 +193,22 @@ def komo_problem(
                     [],
                     1,
                 )
+        vstep = max_steps(len(spec.arms), st)
         for a, am in enumerate(spec.arms):
             grip, probes = f"{am.arm}_grip", (f"{am.arm}_palm", f"{am.arm}_wrist")
+            # Our velocity limits, per step: KOMO's order-1 feature is the change over a slice
+            # divided by the slice's duration, 1 / T of a phase.
+            limit = list(vstep[6 * a : 6 * a + 6] * T)
+            for sign in (1.0, -1.0):
+                K.addObjective(
+                    [ph.time(1), ph.time(T)],
+                    ry.FS.qItself,
+                    joint_names(am.arm),
+                    ry.OT.ineq,
+                    list(sign * np.eye(6)),
+                    [sign * v for v in limit],
+                    1,
+                )
             q_goal = q_start.copy()
             q_goal[rob.arm_dofs(am.arm)] = am.goal
             p_goal = hand_goal(am.goal_hand)[0]
