@@ -88,7 +88,7 @@ def main() -> None:
     cases.append(("binomial+lapse", data["binomial"], True))
     for name, obs, lapse in cases:
         spec = make_spec(vp, obs, fit_lapse=lapse)
-        t_grid, _ = cpu(lambda s=spec: s.grid_coefs)
+        t_grid, _ = cpu(lambda s=spec: s.grid_loglik_obs())
         samples = draw({obs.experiment: obs}, args.samples, seed=0)
         t_refit, boot = cpu(lambda s=spec, d=samples: refit(s, d))
         lo, hi = boot.ci()

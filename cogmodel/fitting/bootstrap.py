@@ -136,7 +136,7 @@ def refit(spec: FitSpec, samples: Resamples, chunk: int = CHUNK) -> BootstrapFit
     w, values, counts = samples.data_for(obs)
     p_rows = spec.grid_predictions.reshape(-1, obs.n_problems)[spec.grid_p_index]
     if obs.experiment in samples.values:  # participants resampled: the features change too
-        coefs = spec.grid_coefs  # (F, G, I)
+        coefs = spec.grid_coefs()  # (F, G, I)
         flat = coefs.transpose(0, 2, 1).reshape(-1, coefs.shape[1])  # (F * I, G)
         best = np.empty(samples.n_samples, dtype=int)
         for start in range(0, samples.n_samples, chunk):
