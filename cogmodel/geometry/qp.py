@@ -33,23 +33,24 @@ from scipy import sparse
 if TYPE_CHECKING:
     import cvxpy as cp
 
-#: Clarabel converges to a 1e-13 duality gap and 1e-9 feasibility: the SCP's accept/reject
-#: decisions and the polishing's stationary point should not depend on how accurately a program
-#: happened to be solved. The gap is tighter than feasibility because Clarabel divides it by
-#: max(1, |objective|), and the trajectory programs' objectives are far below 1 (about 0.005 for a
-#: loaded two-arm segment): a 1e-9 gap was then an absolute 1e-9, coarser than the decrease the
-#: polishing's stopping test resolves (1e-7 of the merit), and the interior-point slack it left on
-#: near-active collision rows let polishing creep (every step in one direction) until its cap of
-#: programs: 17 of 461 polishing runs on 300 segments of problem 26 did; at 1e-13, 2, with 0.88 of
-#: the programs, the same verdicts and efforts within 0.4 % (problem 11's two-hand plan: 6
-#: polishing programs instead of 40). (On problem 7 the looser 1e-6 also kept every segment's
-#: effort within 1.2e-7 across BLAS kernels once collision rows broke ties canonically, see
-#: ``collision.TIE``.) Without iterative refinement of its KKT solves (on by default): the stopping test is
-#: on the residuals of the data themselves, which refinement does not loosen or tighten, and it
-#: was a third of Clarabel's time. Measured on 102 programs of problem 7 and 300 segments of
-#: problem 26: the same statuses and segment verdicts, solutions within 5e-6 rad of the refined
-#: ones (two exact formulations of one program, see :func:`reduce`, differ by up to 8e-5 rad at
-#: this tolerance) and efforts within 1.7e-4.
+#: Clarabel converges to a 1e-13 duality gap and 1e-9 feasibility: the SCP's accept/reject decisions
+#: and the polishing's stationary point should not depend on how accurately a program happened to be
+#: solved. The gap is tighter than feasibility because Clarabel divides it by max(1, |objective|),
+#: and the trajectory programs' objectives are far below 1 (about 0.005 for a loaded two-arm
+#: segment): a 1e-9 gap was then an absolute 1e-9, coarser than the decrease the polishing's
+#: stopping test resolves (1e-7 of the merit), and the interior-point slack it left on near-active
+#: collision rows let polishing creep (every step in one direction) until its cap of programs: 17 of
+#: 461 polishing runs on 300 segments of problem 26 did; at 1e-13, 2, with 0.88 of the programs, the
+#: same verdicts and efforts within 0.4 % (problem 11's two-hand plan: 6 polishing programs instead
+#: of 40); over a full cold prediction (34 problems x 14 variants, about 71,400 programs) every
+#: status was Solved or PrimalInfeasible, as before. (On problem 7 the looser 1e-6 also kept every
+#: segment's effort within 1.2e-7 across BLAS kernels once collision rows broke ties canonically,
+#: see ``collision.TIE``.) Without iterative refinement of its KKT solves (on by default): the
+#: stopping test is on the residuals of the data themselves, which refinement does not loosen or
+#: tighten, and it was a third of Clarabel's time. Measured on 102 programs of problem 7 and 300
+#: segments of problem 26: the same statuses and segment verdicts, solutions within 5e-6 rad of the
+#: refined ones (two exact formulations of one program, see :func:`reduce`, differ by up to 8e-5 rad
+#: at this tolerance) and efforts within 1.7e-4.
 CLARABEL_SETTINGS = {
     "tol_gap_abs": 1e-13,
     "tol_gap_rel": 1e-13,
