@@ -581,6 +581,42 @@ def test_a_palm_stays_out_of_the_block_the_other_hand_holds(monkeypatch):
             assert gaps.min() > -spec.settings.tolerance, (spec.arms[a].arm, t)
 
 
+def test_polishing_stops_at_its_own_test_not_at_its_cap_of_programs(monkeypatch):
+    """Problem 11's two-hand plan, both hands loaded at t=2: with the programs solved to a 1e-9
+    gap (an absolute 1e-9 for an objective of 0.005) the interior-point slack let polishing creep
+    in one direction through all 40 of its programs (three of its six polishing runs did, 157
+    programs in all). Solved to the gap the stopping test needs, every run ends before the cap
+    (3, 6, 5, 14, 7 and 32 programs on the AMD machine: the last a slow descent, not a creep)."""
+    from cogmodel.geometry import trajectory
+    from cogmodel.geometry.trajectory import program, scp
+    from cogmodel.scene import load_problems
+
+    problem = load_problems().problem(11)
+    first = [g("B", "handL"), g("Y", "handR")]
+    plan = plan_of(problem, [first, [fix("B", "R", "handL"), fix("Y", "B", "handR")]])
+    solved, runs = [0], []
+    solve, polish = program.Program.solve, scp._polish
+
+    def counting(self) -> str:
+        solved[0] += 1
+        return solve(self)
+
+    def measured(spec, *args):
+        before = solved[0]
+        out = polish(spec, *args)
+        runs.append((solved[0] - before, spec.settings.polish_iterations))
+        return out
+
+    monkeypatch.setattr(program.Program, "solve", counting)
+    monkeypatch.setattr(scp, "_polish", measured)
+    trajectory.solve_segment.cache_clear()
+    assert execute(plan, problem).feasible
+    trajectory.solve_segment.cache_clear()
+    assert len(runs) >= 2  # the grasps' segment and the loaded one, each at least one guess
+    assert all(n < cap for n, cap in runs), runs
+    assert sum(n for n, _ in runs) < 100, runs
+
+
 def test_a_parking_hand_keeps_clear_of_the_block_the_other_hand_fixes_at_once():
     """Problem 16, t=2: the left hand fixes R on the table while the right one parks Y there;
     the parking place is chosen so that the right palm and wrist end clear of R's new place."""
