@@ -183,13 +183,22 @@ class Cache:
 
     def get_or_compute_key(self, key: str, compute: Callable[[], T]) -> T:
         """As :meth:`get_or_compute`, for a caller that already holds the key."""
+        found, value = self.lookup(key)
+        if found:
+            return value
+        value = compute()
+        if self.enabled:
+            self.store(key, value)
+        return value
+
+    def lookup(self, key: str) -> tuple[bool, Any]:
+        """:meth:`load`, counted as a hit or a miss; a disabled cache finds nothing. For a caller
+        that computes the misses together (in parallel) and stores each one itself."""
         if not self.enabled:
-            return compute()
+            return False, None
         found, value = self.load(key)
         if found:
             self.stats.hits += 1
-            return value
-        self.stats.misses += 1
-        value = compute()
-        self.store(key, value)
-        return value
+        else:
+            self.stats.misses += 1
+        return found, value

@@ -79,11 +79,16 @@ def write_rows(path: str | Path, columns: Sequence[str], rows: Iterable[dict[str
     return atomic_write(path, buf.getvalue())
 
 
-def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> Path:
-    """Save a PNG atomically and without metadata that would change from run to run."""
+def figure_png(fig: Figure, dpi: int = 100) -> bytes:
+    """A figure as PNG bytes, without metadata that would change from run to run."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi, metadata={"Software": None})
-    return atomic_write(path, buf.getvalue())
+    return buf.getvalue()
+
+
+def save_figure(fig: Figure, path: str | Path, dpi: int = 100) -> Path:
+    """Save a PNG (:func:`figure_png`) atomically."""
+    return atomic_write(path, figure_png(fig, dpi))
 
 
 def display_path(path: str | Path) -> str:

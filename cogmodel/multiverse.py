@@ -44,7 +44,15 @@ from cogmodel.errors import CogmodelError
 from cogmodel.fileio import atomic_write, save_figure, write_rows
 from cogmodel.fitting.analysis import fitting_code, prediction_content
 from cogmodel.fitting.blas import one_blas_thread
-from cogmodel.fitting.bootstrap import R_TIE, BootstrapFit, Comparison, compare, draw, refit
+from cogmodel.fitting.bootstrap import (
+    R_TIE,
+    BootstrapFit,
+    Comparison,
+    Resamples,
+    compare,
+    draw,
+    refit,
+)
 from cogmodel.fitting.crossval import cross_validate
 from cogmodel.fitting.data import Observations, experiments
 from cogmodel.fitting.fit import fit
@@ -55,6 +63,7 @@ from cogmodel.model.predict import ModelRun, run_model
 from cogmodel.model.rollout import rollout_code
 from cogmodel.model.variants import PAPER_VARIANTS, PRESETS, Variant
 from cogmodel.physics import DART, PYMUNK, Perception, StabilitySettings
+from cogmodel.processes import in_processes
 from cogmodel.scene import Problem
 
 #: The physics choice, by the label the outputs use: how each builds the Physics part at a
@@ -400,6 +409,19 @@ class Multiverse:
         return out
 
 
+@one_blas_thread()
+def _estimate(shared: tuple[Sequence[tuple], Resamples], i: int) -> Estimate:
+    """The fit, cross-validation and bootstrap of the ``i``-th (predictions, observations, free
+    set) of ``shared`` (a process's work in :func:`run`)."""
+    work, samples = shared
+    predictions, observations, free = work[i]
+    spec = make_spec(predictions, observations, free=free)
+    f = fit(spec, intervals=False)
+    return Estimate(
+        cross_validate(spec).r, f.r, f.beta, f.params.get("lapse", 0.0), refit(spec, samples)
+    )
+
+
 def _paper_variants() -> list[Variant]:
     return [PRESETS[name] for name in PAPER_VARIANTS]
 
@@ -433,37 +455,46 @@ def run(
     exps: dict[str, Observations] = experiments(data)
     roles = experiment_roles(list(exps))
     samples = draw(exps, n_samples=n_samples, seed=seed)
-    fitted: dict[tuple[Variant, tuple[str, ...], str], Estimate] = {}
-
     # the fits are cached by content too: a second run, or one with more specifications, fits
-    # only what it has not fitted before
+    # only what it has not fitted before, in up to n_jobs processes
     cache = Cache(Path(cache_dir)) if cache_dir else Cache()
     settings = (canonical(exps), n_samples, seed)
     code = fitting_code("cogmodel.multiverse")
-
-    def estimate(v: Variant, free: tuple[str, ...], exp: str) -> Estimate:
-        key = (v, free, exp)
-        if key not in fitted:
-            predictions = model.predictions[unique[v].name]
-
-            def compute() -> Estimate:
-                spec = make_spec(predictions, exps[exp], free=free)
-                f = fit(spec, intervals=False)
-                lapse = f.params.get("lapse", 0.0)
-                cv = cross_validate(spec)
-                return Estimate(cv.r, f.r, f.beta, lapse, refit(spec, samples))
-
-            inputs = (prediction_content(predictions), free, exp, settings)
-            fitted[key] = cache.get_or_compute("multiverse-estimate", inputs, compute, code)
-        return fitted[key]
-
+    keys = dict.fromkeys(
+        (v, s.free, exp) for s in specifications for v in per_spec[s].values() for exp in exps
+    )
+    stored = {
+        (v, free, exp): content_key(
+            "multiverse-estimate",
+            (prediction_content(model.predictions[unique[v].name]), free, exp, settings),
+            code,
+        )
+        for v, free, exp in keys
+    }
+    fitted: dict[tuple[Variant, tuple[str, ...], str], Estimate] = {}
+    for key, cache_key in stored.items():
+        found, value = cache.lookup(cache_key)
+        if found:
+            fitted[key] = value
+    work = {key: (model.predictions[unique[key[0]].name], exps[key[2]], key[1]) for key in keys}
+    # the largest start grids first (fewer idle processes); a spec is made where it is fitted,
+    # and dropped after, with the grids it caches (tens of MB for a rating fit)
+    todo = sorted(
+        (key for key in keys if key not in fitted),
+        key=lambda key: -make_spec(*work[key][:2], free=key[1]).grid_size,
+    )
     estimates: dict[tuple[Specification, str, str], Estimate] = {}
     claims: list[ClaimResult] = []
     with one_blas_thread():  # the fits' tiny linear algebra (cogmodel.fitting.blas)
-        for s in tqdm(specifications, desc="specifications", disable=not progress):
+        shared = ([work[key] for key in todo], samples)
+        done = in_processes(_estimate, shared, range(len(todo)), n_jobs)
+        for i, estimate in tqdm(done, total=len(todo), desc="fits", disable=not progress):
+            fitted[todo[i]] = estimate
+            cache.store(stored[todo[i]], estimate)
+        for s in specifications:
             for name, v in per_spec[s].items():
                 for exp in exps:
-                    estimates[s, name, exp] = estimate(v, s.free, exp)
+                    estimates[s, name, exp] = fitted[v, s.free, exp]
             for claim in CLAIMS:
                 if claim.role not in roles:
                     continue

@@ -25,7 +25,7 @@ from cogmodel.fitting import (
     refit,
 )
 from cogmodel.fitting.bootstrap import best_on_grid
-from cogmodel.fitting.likelihood import loglik_obs, squeeze
+from cogmodel.fitting.likelihood import clip, loglik_obs, squeeze
 from cogmodel.model.choice import SolutionCosts, SumRule, VariantPredictions
 
 N_PROBLEMS = 30
@@ -290,8 +290,8 @@ def test_analyse_tables_and_data_checks():
         analyse(preds, bad, n_samples=10)
 
 
-def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(tmp_path):
-    n = 12
+def lab_and_online_frame(n: int) -> pd.DataFrame:
+    """A data frame of a binomial ("lab") and a rating ("online") experiment on ``n`` problems."""
     p = toy_predictions("full-efficient", seed=1, n_problems=n).p_one(TRUE_BETA)[0]
     lab, online = binomial_data(p, n=10, seed=1), rating_data(p, precision=40.0, seed=2)
     rows = [
@@ -299,7 +299,12 @@ def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(
         for obs in (lab, online)
         for j, problem in enumerate(obs.problems)
     ]
-    data = pd.DataFrame(rows, columns=["problem", "experiment", "kind", "value", "n"])
+    return pd.DataFrame(rows, columns=["problem", "experiment", "kind", "value", "n"])
+
+
+def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(tmp_path):
+    n = 12
+    data = lab_and_online_frame(n)
     preds = {name: toy_predictions(name, seed=s, n_problems=n) for name, s in (("a", 1), ("b", 7))}
 
     def tables(result) -> list[str]:
@@ -316,6 +321,49 @@ def test_analyse_reads_each_variants_fits_from_the_cache_until_an_input_changes(
     preds["b"] = toy_predictions("b", seed=8, n_problems=n)  # other predictions: b's fits anew
     analyse(preds, data, n_samples=100, seed=4, cache=cache)
     assert (cache.stats.hits, cache.stats.misses) == (6, 10)
+
+
+def test_analyse_in_two_processes_gives_the_numbers_of_one(tmp_path):
+    """The fits the cache lacks are computed in forked processes: the same numbers, in the same
+    order, each stored, whatever the number of processes."""
+    n = 12
+    data = lab_and_online_frame(n)
+    names = (("a", 1), ("b", 7), ("c", 9))
+    preds = {name: toy_predictions(name, seed=s, n_problems=n) for name, s in names}
+
+    def tables(result) -> list[str]:
+        frames = (result.fits_table(), result.comparisons_table(), result.predictions_table())
+        return [f.to_csv() for f in frames] + [result.summary()]
+
+    one = tables(analyse(preds, data, n_samples=100, seed=3))
+    assert tables(analyse(preds, data, n_samples=100, seed=3, n_jobs=2)) == one
+    cache = Cache(tmp_path)
+    analyse({"b": preds["b"]}, data, n_samples=100, seed=3, cache=cache)  # b's two fits stored
+    assert tables(analyse(preds, data, n_samples=100, seed=3, cache=cache, n_jobs=2)) == one
+    assert (cache.stats.hits, cache.stats.misses) == (2, 2 + 4)
+    assert tables(analyse(preds, data, n_samples=100, seed=3, cache=cache, n_jobs=2)) == one
+    assert (cache.stats.hits, cache.stats.misses) == (2 + 6, 6)  # the processes stored theirs
+
+
+@pytest.mark.parametrize("method", ["ml", "lsq"])
+@pytest.mark.parametrize("kind", ["binomial", "rating"])
+def test_grid_coefficients_computed_per_distinct_prediction_are_the_full_grids(kind, method):
+    """``FitSpec.grid_coefs`` evaluates the likelihood once per distinct prediction and spreads
+    the values: bit for bit the coefficients of every grid point computed directly."""
+    preds = toy_predictions("v", seed=4, n_problems=12)
+    p = preds.p_one(TRUE_BETA)[0]
+    obs = binomial_data(p, 10, seed=1) if kind == "binomial" else rating_data(p, 40.0, seed=2)
+    for spec in (
+        make_spec(preds, obs, method=method, fit_lapse=True),
+        make_spec(preds.with_lapse(0.0), obs, method=method, fit_lapse=False),
+    ):
+        grid = clip(spec.grid_predictions)
+        direct = spec.likelihood.coefs(
+            grid[:, :, None, :], spec.likelihood.nuisance_grid()[None, None, :, None]
+        )
+        direct = direct.reshape(direct.shape[0], -1, direct.shape[-1])
+        assert np.unique(grid).size < grid.size  # repeats, or this test shows nothing
+        np.testing.assert_array_equal(spec.grid_coefs(), direct)
 
 
 def test_an_se_wider_than_the_parameters_range_is_not_reported():

@@ -5,9 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
+from matplotlib.figure import Figure
 
 from cogmodel.fitting import COMPARISON_COLUMNS, FIT_COLUMNS, Observations, analyse
-from cogmodel.report.report import fmt_p, write_report
+from cogmodel.report.report import fmt_p, render_figures, write_report
 from cogmodel.variants import SolutionCosts, SumRule, VariantPredictions
 
 N = 12
@@ -70,6 +71,25 @@ def test_report_files_tables_and_determinism(analysis, tmp_path):
     assert f"| 1 | {lab.value[0]:.3f} | 10 | {fe.predicted[0]:.3f} |" in md
     fitted = pd.read_csv(tmp_path / "a" / "fitted.csv")
     assert len(fitted) == 2 * 2 * N
+
+
+def test_figures_rendered_in_other_processes_are_the_same_files(analysis, tmp_path):
+    """``render_figures`` started before the tables are written (in two processes, a figure
+    given as a function drawn there) writes the bytes of the figures drawn here."""
+
+    def drawing() -> Figure:
+        fig = Figure(figsize=(2, 2))
+        fig.add_subplot().plot([0, 1], [1, 0])
+        return fig
+
+    plans = {3: ("a plan", drawing)}
+    here = write_report(analysis, tmp_path / "here", plan_figures=plans)
+    rendering = render_figures(analysis, plans, n_jobs=2)
+    there = write_report(analysis, tmp_path / "there", plan_figures=plans, rendering=rendering)
+    assert sorted(p.name for p in here) == sorted(p.name for p in there)
+    assert "fig_plan_3.png" in {p.name for p in here}
+    for path in here:
+        assert path.read_bytes() == (tmp_path / "there" / path.name).read_bytes(), path.name
 
 
 def test_p_values_are_never_printed_as_zero():

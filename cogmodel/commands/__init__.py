@@ -105,7 +105,8 @@ def add_run_options(parser: argparse.ArgumentParser) -> None:
         type=jobs,
         default=-1,
         metavar="N",
-        help="joblib processes for the problems not in the cache (-1: one per core)",
+        help="processes for the predictions, fits and figures not in the cache (-1: one per "
+        "core; the results do not depend on it)",
     )
     parser.add_argument(
         "--cache-dir",

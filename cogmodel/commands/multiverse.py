@@ -53,7 +53,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         type=int,
         default=1,
         metavar="N",
-        help="joblib processes for the predictions not in the cache (default 1)",
+        help="processes for the predictions and fits not in the cache (default 1)",
     )
     parser.add_argument(
         "--quick", action="store_true", help="a small subset of specifications (tests, CI)"

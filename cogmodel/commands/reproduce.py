@@ -36,7 +36,7 @@ from cogmodel.humandata import DEFAULT_DATA, load_human_data
 from cogmodel.model.predict import ModelRun, run_model
 from cogmodel.model.variants import PRESETS
 from cogmodel.report.figures import plan_drawings
-from cogmodel.report.report import REPORT, write_report
+from cogmodel.report.report import REPORT, render_figures, write_report
 from cogmodel.report.tables import PREDICTIONS_CSV, SOLUTIONS_CSV, write_run_tables
 from cogmodel.scene import DEFAULT_PROBLEMS, Problem, ProblemSet, load_problems
 
@@ -163,6 +163,7 @@ def run(args: argparse.Namespace) -> int:
         participants=not args.no_participants,
         progress=not (args.no_progress or args.quiet),
         cache=None if args.no_cache else Cache(Path(args.cache_dir)) if args.cache_dir else Cache(),
+        n_jobs=args.jobs,
     )
     robustness = multiverse.robustness(out.path, problems, data)
     with out.replace() as staging:
@@ -200,6 +201,8 @@ def write_report_folder(
 ) -> None:
     """The predictions and the report, into ``out`` (the staging folder of the report), with
     the specification curve's ``robustness`` sentences in its summary."""
+    plans = plan_drawings(model, analysis, problem_set)
+    rendering = render_figures(analysis, plans, args.jobs)  # in other processes, meanwhile:
     write_predictions(model, analysis, out)
     write_report(
         analysis,
@@ -211,9 +214,10 @@ def write_report_folder(
             "variants": ", ".join(f"`{v.name}`" for v in variants),
         },
         notes=run_notes(model, analysis),
-        plan_figures=plan_drawings(model, analysis, problem_set),
+        plan_figures=plans,
         variants=model.variants,
         robustness=robustness,
+        rendering=rendering,
         extra_files={
             PREDICTIONS_CSV: "P(one hand) per problem and variant at beta = 1 and fitted betas",
             SOLUTIONS_CSV: "every solution with its costs, verdict and reason",

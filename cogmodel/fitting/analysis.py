@@ -16,7 +16,7 @@ import scipy
 import statsmodels
 from tqdm.auto import tqdm
 
-from cogmodel.cache import Cache, canonical, code_fingerprint
+from cogmodel.cache import Cache, canonical, code_fingerprint, content_key
 from cogmodel.errors import DataFileError
 from cogmodel.fitting.blas import one_blas_thread
 from cogmodel.fitting.bootstrap import (
@@ -37,6 +37,7 @@ from cogmodel.fitting.protocol import PaperProtocol, paper_protocol
 from cogmodel.fitting.result import Fit, analysis_summary
 from cogmodel.fitting.spec import FitSpec, Predictions, make_spec
 from cogmodel.fitting.stats import pearson_r
+from cogmodel.processes import in_processes
 
 #: Fewer problems than this and the report and the CLI flag the data as small: at n = 10 the 95%
 #: Fisher-z interval of an r of .7 (the paper's size of effect) is [.13, .92], at n = 8
@@ -324,6 +325,14 @@ def fit_unit(spec: FitSpec, plain: FitSpec | None, samples: Resamples) -> FitUni
     )
 
 
+@one_blas_thread()
+def _unit_of(shared: tuple[Mapping, Resamples], key: tuple[str, str]) -> FitUnit:
+    """:func:`fit_unit` of ``key`` in ``shared``'s work (key -> spec and its fit without a
+    lapse), in a process of :func:`~cogmodel.processes.in_processes`."""
+    work, samples = shared
+    return fit_unit(*work[key], samples)
+
+
 def fitting_code(*modules: str) -> str:
     """The code behind cached fits: cogmodel's fitting and model source (and ``modules``) and
     the versions of the numerical libraries (another scipy's L-BFGS-B may end elsewhere)."""
@@ -349,6 +358,7 @@ def analyse(
     participants: bool = True,
     progress: bool = False,
     cache: Cache | None = None,
+    n_jobs: int = 1,
 ) -> Analysis:
     """Fit every variant to every experiment, cross-validate, bootstrap and compare.
 
@@ -362,7 +372,8 @@ def analyse(
     participant. The paper's protocol (:func:`~cogmodel.fitting.protocol.paper_protocol`) runs
     on the same resamples. With ``cache``, each variant and experiment's fits, cross-validations
     and bootstrap come from the disk cache when the predictions, the data, the settings and the
-    fitting code are the same as when they were stored (:func:`fit_unit`).
+    fitting code are the same as when they were stored (:func:`fit_unit`). ``n_jobs`` processes
+    (-1: one per core) compute the fits the cache does not hold; the results do not depend on it.
     """
     if not predictions:
         raise DataFileError("no variants to fit")
@@ -382,19 +393,28 @@ def analyse(
     }
     samples = draw(exps, n_samples=n_samples, seed=seed, participants=participants)
     settings = (canonical(exps), n_samples, seed, participants, method, lapse)
-    code = fitting_code() if cache else ""
+    stored = {}  # key -> cache key, for a cache that is used
+    if cache is not None and cache.enabled:
+        code = fitting_code()
+        for k in keys:
+            inputs = (prediction_content(predictions[k[0]]), k[1], settings)
+            stored[k] = content_key("analysis-fits", inputs, code)
     units: dict[tuple[str, str], FitUnit] = {}
-    for key in tqdm(keys, desc="fit, cross-validate, bootstrap", disable=not progress):
-        spec, plain = specs[key], plain_specs.get(key)
-
-        def compute(spec: FitSpec = spec, plain: FitSpec | None = plain) -> FitUnit:
-            return fit_unit(spec, plain, samples)
-
-        if cache is None:
-            units[key] = compute()
-        else:
-            inputs = (prediction_content(predictions[key[0]]), key[1], settings)
-            units[key] = cache.get_or_compute("analysis-fits", inputs, compute, code)
+    for key, cache_key in stored.items():
+        found, unit = cache.lookup(cache_key)
+        if found:
+            units[key] = unit
+    # the largest start grids first (a rating fit's is 41 times a count's): fewer idle processes
+    todo = sorted((k for k in keys if k not in units), key=lambda k: -specs[k].grid_size)
+    work = {k: (specs[k], plain_specs.get(k)) for k in todo}
+    bar = tqdm(total=len(work), desc="fit, cross-validate, bootstrap", disable=not progress)
+    for key, unit in in_processes(_unit_of, (work, samples), list(work), n_jobs):
+        units[key] = unit
+        if key in stored:
+            cache.store(stored[key], unit)
+        bar.update()
+    bar.close()
+    units = {k: units[k] for k in keys}
     fits = {k: u.fit for k, u in units.items()}
     cvs = {k: u.cv for k, u in units.items()}
     boots = {k: u.boot for k, u in units.items()}

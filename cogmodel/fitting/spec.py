@@ -309,6 +309,11 @@ class FitSpec:
         return np.column_stack(cols) if cols else np.empty((c.size, 0))
 
     @property
+    def grid_size(self) -> int:
+        """Grid points times problems, the measure of a fit's work (:func:`analyse` sorts by it)."""
+        return self.grid_params.shape[0] * len(self.columns)
+
+    @property
     def grid_beta(self) -> np.ndarray:
         """The beta of every grid point (the fixed beta everywhere when beta is not free)."""
         if "choice.beta" in (self.free or ()):
@@ -346,11 +351,16 @@ class FitSpec:
 
         Computed on each call, not kept: it is the largest array of a fit (7 MB on average, 535
         MB over the 78 fits of ``cogmodel reproduce``, most of its peak memory when kept), and
-        only the grid's log-likelihoods and a participant bootstrap read it, once each."""
-        p = clip(self.grid_predictions)[:, :, None, :]
-        nuis = self.likelihood.nuisance_grid()[None, None, :, None]
-        c = self.likelihood.coefs(p, nuis)
-        return c.reshape(c.shape[0], -1, c.shape[-1])
+        only the grid's log-likelihoods and a participant bootstrap read it, once each.
+        Computed once per distinct prediction (about half of the grid's: saturated and clipped
+        ones repeat), then spread: the coefficients are elementwise in (p, nuisance), so the
+        values are the same, and a rating fit's 1.7 million ``betaln`` were a third of its time."""
+        p = clip(self.grid_predictions)  # (L, B, I)
+        distinct, where = np.unique(p, return_inverse=True)
+        nuis = self.likelihood.nuisance_grid()
+        c = self.likelihood.coefs(distinct[:, None], nuis[None, :])  # (F, U, H)
+        c = c[:, where.reshape(p.shape)]  # (F, L, B, I, H)
+        return c.transpose(0, 1, 2, 4, 3).reshape(c.shape[0], -1, p.shape[-1])
 
     @cached_property
     def grid_p_index(self) -> np.ndarray:

@@ -18,6 +18,7 @@ from typing import Any
 _HOME = {
     "BLOCK_COLOURS": "cogmodel.report.drawing",
     "draw_scene": "cogmodel.report.drawing",
+    "render_figures": "cogmodel.report.report",
     "save_figure": "cogmodel.fileio",
     "write_report": "cogmodel.report.report",
     "write_run_tables": "cogmodel.report.tables",

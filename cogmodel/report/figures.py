@@ -8,6 +8,9 @@ the same bytes.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from functools import partial
+
 import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.transforms import offset_copy
@@ -177,9 +180,10 @@ def cheapest_plan(run: ModelRun, variant: str, problem: int) -> tuple[PlanOutcom
 
 def plan_drawings(
     run: ModelRun, analysis: Analysis, problem_set: ProblemSet, n: int = 3
-) -> dict[int, tuple[str, Figure]]:
+) -> dict[int, tuple[str, Callable[[], Figure]]]:
     """Keyframe drawings (the geometric solver's motion) of the cheapest plan of the best variant
-    by CV log-likelihood for :func:`illustrated_problems`; problem id -> (caption, figure)."""
+    by CV log-likelihood for :func:`illustrated_problems`; problem id -> (caption, a function
+    that draws the figure, where it is rendered: see :func:`~cogmodel.report.render_figures`)."""
     first = next(iter(analysis.experiments))
     best = analysis.best_cv(first)
     out: dict[int, tuple[str, Figure]] = {}
@@ -197,5 +201,5 @@ def plan_drawings(
             f"{first} data {best.observed[j]:.3f}, fitted P(one hand) {best.predicted[j]:.3f}"
         )
         motion = run.executed_motion(problem, outcome, run.variant(best.variant).execution)
-        out[pid] = (caption, plan_figure(motion, problem))
+        out[pid] = (caption, partial(plan_figure, motion, problem))
     return out

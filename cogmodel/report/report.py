@@ -9,20 +9,22 @@ report.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
-from cogmodel.fileio import atomic_write, save_figure
+from cogmodel.fileio import atomic_write, figure_png
 from cogmodel.fitting import EPS, Analysis
 from cogmodel.fitting.analysis import MAX_UNDEFINED_SHARE, MIN_PROBLEMS
 from cogmodel.fitting.bootstrap import TEST_METHOD
 from cogmodel.fitting.protocol import PAPER_HUMAN_R, PAPER_SOURCE, PaperProtocol
 from cogmodel.fitting.spec import BETA_GRID, BETA_MAX, LAPSE_GRID, LAPSE_MAX
 from cogmodel.model.variants import Variant, describe_part
+from cogmodel.processes import in_processes
 from cogmodel.report.figures import problem_bars, scatter_grid
 
 #: Float format of every CSV the report writes.
@@ -451,6 +453,31 @@ def _methods(analysis: Analysis) -> str:
     return "\n".join(text)
 
 
+#: A figure, or a function that draws it (so that it is drawn where it is rendered).
+Drawing = Figure | Callable[[], Figure]
+
+
+def _png(figures: Mapping[str, Drawing], name: str) -> bytes:
+    """The PNG of one of the report's figures."""
+    fig = figures[name]
+    return figure_png(fig if isinstance(fig, Figure) else fig())
+
+
+def render_figures(
+    analysis: Analysis, plan_figures: Mapping[int, tuple[str, Drawing]] | None, n_jobs: int = 1
+) -> Iterator[tuple[str, bytes]]:
+    """The report's figures as (file name, PNG bytes), in the order they are done, rendered in
+    up to ``n_jobs`` processes (-1: one per core) from this call on: a caller can write other
+    files meanwhile and pass this to :func:`write_report` (the figures take a second of CPU
+    each, the scatter grid two; the same bytes in any process)."""
+    figures = {  # the scatter grid first: it takes longest
+        SCATTER_PNG: partial(scatter_grid, analysis),
+        PROBLEMS_PNG: partial(problem_bars, analysis),
+        **{PLAN_PNG.format(problem=pid): fig for pid, (_, fig) in (plan_figures or {}).items()},
+    }
+    return in_processes(_png, figures, list(figures), n_jobs)
+
+
 def write_report(
     analysis: Analysis,
     out_dir: Path | str,
@@ -458,10 +485,12 @@ def write_report(
     title: str = "Model comparison",
     provenance: Mapping[str, str] | None = None,
     notes: Sequence[str] = (),
-    plan_figures: Mapping[int, tuple[str, Figure]] | None = None,
+    plan_figures: Mapping[int, tuple[str, Drawing]] | None = None,
     extra_files: Mapping[str, str] | None = None,
     variants: Sequence[Variant] = (),
     robustness: Sequence[str] = (),
+    n_jobs: int = 1,
+    rendering: Iterable[tuple[str, bytes]] | None = None,
 ) -> list[Path]:
     """Write report.md, its CSV twins and figures into ``out_dir``; return the paths written.
 
@@ -470,25 +499,25 @@ def write_report(
     problem id to a caption and a drawing of a plan; ``extra_files`` maps files written by the
     caller (such as predictions.csv) to a description for the file list; ``variants`` (the
     run's) are described part by part; ``robustness`` sentences (from the specification curve,
-    :func:`cogmodel.multiverse.robustness`) go into the summary.
+    :func:`cogmodel.multiverse.robustness`) go into the summary. ``rendering``: the figures from
+    :func:`render_figures` of the same ``analysis`` and ``plan_figures``, if the caller started
+    them; else they are rendered here in up to ``n_jobs`` processes.
     """
     out = Path(out_dir)
+    plans = dict(plan_figures or {})
+    if rendering is None:  # rendered while the tables are written
+        rendering = render_figures(analysis, plans, n_jobs)
     written = [
         write_frame(out / FITS_CSV, analysis.fits_table()),
         write_frame(out / COMPARISONS_CSV, analysis.comparisons_table()),
         write_frame(out / HUMAN_CSV, analysis.human_table()),
         write_frame(out / FITTED_CSV, analysis.predictions_table()),
         write_frame(out / CEILINGS_CSV, analysis.ceilings_table()),
-        save_figure(problem_bars(analysis), out / PROBLEMS_PNG),
-        save_figure(scatter_grid(analysis), out / SCATTER_PNG),
     ]
     protocol = analysis.protocol
     if protocol is not None and protocol.rows:
         written.append(write_frame(out / PROTOCOL_CSV, protocol.table()))
         written.append(write_frame(out / PROTOCOL_TESTS_CSV, protocol.tests_table()))
-    plans = dict(plan_figures or {})
-    for pid, (_, fig) in plans.items():
-        written.append(save_figure(fig, out / PLAN_PNG.format(problem=pid)))
     files = {
         FITS_CSV: "one row per variant and experiment",
         COMPARISONS_CSV: "paired bootstrap comparisons",
@@ -568,5 +597,6 @@ def write_report(
         sections.append("## Notes from the run\n\n" + "\n".join(f"- {n}" for n in notes))
     sections.append("## Methods\n\n" + _methods(analysis))
     sections.append("## Files\n\n" + "\n".join(f"- `{k}`: {v}" for k, v in files.items()))
+    written += [atomic_write(out / name, png) for name, png in sorted(rendering)]
     written.append(atomic_write(out / REPORT, "\n\n".join(sections) + "\n"))
     return written
