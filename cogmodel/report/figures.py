@@ -186,7 +186,7 @@ def plan_drawings(
     that draws the figure, where it is rendered: see :func:`~cogmodel.report.render_figures`)."""
     first = next(iter(analysis.experiments))
     best = analysis.best_cv(first)
-    out: dict[int, tuple[str, Figure]] = {}
+    out: dict[int, tuple[str, Callable[[], Figure]]] = {}
     for pid in illustrated_problems(analysis, n):
         found = cheapest_plan(run, best.variant, pid)
         if found is None:
