@@ -37,7 +37,6 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
-from tqdm.auto import tqdm
 
 from cogmodel.cache import Cache, canonical, code_fingerprint, content_key
 from cogmodel.errors import CogmodelError
@@ -56,14 +55,14 @@ from cogmodel.fitting.bootstrap import (
 from cogmodel.fitting.crossval import cross_validate
 from cogmodel.fitting.data import Observations, experiments
 from cogmodel.fitting.fit import fit
-from cogmodel.fitting.spec import make_spec
+from cogmodel.fitting.spec import Predictions, make_spec
 from cogmodel.model.choice import ChoiceRule, MeanRule, SumRule
 from cogmodel.model.parts import Physics
 from cogmodel.model.predict import ModelRun, run_model
 from cogmodel.model.rollout import rollout_code
 from cogmodel.model.variants import PAPER_VARIANTS, PRESETS, Variant
 from cogmodel.physics import DART, PYMUNK, Perception, StabilitySettings
-from cogmodel.processes import in_processes
+from cogmodel.processes import cached_or_computed
 from cogmodel.scene import Problem
 
 #: The physics choice, by the label the outputs use: how each builds the Physics part at a
@@ -410,11 +409,12 @@ class Multiverse:
 
 
 @one_blas_thread()
-def _estimate(shared: tuple[Sequence[tuple], Resamples], i: int) -> Estimate:
-    """The fit, cross-validation and bootstrap of the ``i``-th (predictions, observations, free
-    set) of ``shared`` (a process's work in :func:`run`)."""
-    work, samples = shared
-    predictions, observations, free = work[i]
+def _estimate(
+    samples: Resamples, work: tuple[Predictions, Observations, tuple[str, ...]]
+) -> Estimate:
+    """The fit, cross-validation and bootstrap of one (predictions, observations, free set), in
+    a process of :func:`~cogmodel.processes.cached_or_computed`."""
+    predictions, observations, free = work
     spec = make_spec(predictions, observations, free=free)
     f = fit(spec, intervals=False)
     return Estimate(
@@ -471,26 +471,23 @@ def run(
         )
         for v, free, exp in keys
     }
-    fitted: dict[tuple[Variant, tuple[str, ...], str], Estimate] = {}
-    for key, cache_key in stored.items():
-        found, value = cache.lookup(cache_key)
-        if found:
-            fitted[key] = value
     work = {key: (model.predictions[unique[key[0]].name], exps[key[2]], key[1]) for key in keys}
-    # the largest start grids first (fewer idle processes); a spec is made where it is fitted,
-    # and dropped after, with the grids it caches (tens of MB for a rating fit)
-    todo = sorted(
-        (key for key in keys if key not in fitted),
-        key=lambda key: -make_spec(*work[key][:2], free=key[1]).grid_size,
-    )
     estimates: dict[tuple[Specification, str, str], Estimate] = {}
     claims: list[ClaimResult] = []
     with one_blas_thread():  # the fits' tiny linear algebra (cogmodel.fitting.blas)
-        shared = ([work[key] for key in todo], samples)
-        done = in_processes(_estimate, shared, range(len(todo)), n_jobs)
-        for i, estimate in tqdm(done, total=len(todo), desc="fits", disable=not progress):
-            fitted[todo[i]] = estimate
-            cache.store(stored[todo[i]], estimate)
+        # a spec is made where it is fitted, and dropped after, with the grids it caches (tens
+        # of MB for a rating fit); here only to order the work by its start grid
+        fitted = cached_or_computed(
+            _estimate,
+            samples,
+            work,
+            cache=cache,
+            cache_keys=stored,
+            size=lambda key: make_spec(*work[key][:2], free=key[1]).grid_size,
+            n_jobs=n_jobs,
+            desc="fits",
+            progress=progress,
+        )
         for s in specifications:
             for name, v in per_spec[s].items():
                 for exp in exps:

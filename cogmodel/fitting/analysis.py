@@ -14,7 +14,6 @@ import numpy as np
 import pandas as pd
 import scipy
 import statsmodels
-from tqdm.auto import tqdm
 
 from cogmodel.cache import Cache, canonical, code_fingerprint, content_key
 from cogmodel.errors import DataFileError
@@ -37,7 +36,7 @@ from cogmodel.fitting.protocol import PaperProtocol, paper_protocol
 from cogmodel.fitting.result import Fit, analysis_summary
 from cogmodel.fitting.spec import FitSpec, Predictions, make_spec
 from cogmodel.fitting.stats import pearson_r
-from cogmodel.processes import in_processes
+from cogmodel.processes import cached_or_computed
 
 #: Fewer problems than this and the report and the CLI flag the data as small: at n = 10 the 95%
 #: Fisher-z interval of an r of .7 (the paper's size of effect) is [.13, .92], at n = 8
@@ -326,11 +325,10 @@ def fit_unit(spec: FitSpec, plain: FitSpec | None, samples: Resamples) -> FitUni
 
 
 @one_blas_thread()
-def _unit_of(shared: tuple[Mapping, Resamples], key: tuple[str, str]) -> FitUnit:
-    """:func:`fit_unit` of ``key`` in ``shared``'s work (key -> spec and its fit without a
-    lapse), in a process of :func:`~cogmodel.processes.in_processes`."""
-    work, samples = shared
-    return fit_unit(*work[key], samples)
+def _unit_of(samples: Resamples, work: tuple[FitSpec, FitSpec | None]) -> FitUnit:
+    """:func:`fit_unit` of a spec and its spec without a lapse, in a process of
+    :func:`~cogmodel.processes.cached_or_computed`."""
+    return fit_unit(*work, samples)
 
 
 def fitting_code(*modules: str) -> str:
@@ -399,22 +397,18 @@ def analyse(
         for k in keys:
             inputs = (prediction_content(predictions[k[0]]), k[1], settings)
             stored[k] = content_key("analysis-fits", inputs, code)
-    units: dict[tuple[str, str], FitUnit] = {}
-    for key, cache_key in stored.items():
-        found, unit = cache.lookup(cache_key)
-        if found:
-            units[key] = unit
-    # the largest start grids first (a rating fit's is 41 times a count's): fewer idle processes
-    todo = sorted((k for k in keys if k not in units), key=lambda k: -specs[k].grid_size)
-    work = {k: (specs[k], plain_specs.get(k)) for k in todo}
-    bar = tqdm(total=len(work), desc="fit, cross-validate, bootstrap", disable=not progress)
-    for key, unit in in_processes(_unit_of, (work, samples), list(work), n_jobs):
-        units[key] = unit
-        if key in stored:
-            cache.store(stored[key], unit)
-        bar.update()
-    bar.close()
-    units = {k: units[k] for k in keys}
+    units = cached_or_computed(
+        _unit_of,
+        samples,
+        {k: (specs[k], plain_specs.get(k)) for k in keys},
+        cache=cache,
+        cache_keys=stored,
+        # the largest start grids first (a rating fit's is 41 times a count's)
+        size=lambda k: specs[k].grid_size,
+        n_jobs=n_jobs,
+        desc="fit, cross-validate, bootstrap",
+        progress=progress,
+    )
     fits = {k: u.fit for k, u in units.items()}
     cvs = {k: u.cv for k, u in units.items()}
     boots = {k: u.boot for k, u in units.items()}
