@@ -6,12 +6,13 @@ Runs ``cogmodel predict`` on an empty cache in this process, one job (default: p
 11, variant ``full``, whose plans are all solutions), with the trajectory solver's calls counted
 and timed: the wrappers call what they wrap and change nothing else. Prints the segments, the
 initial guesses per segment (tried and feasible: each feasible one is polished, issue 15), the
-convex programs solved in the SCP and in polishing, the seconds per program, and Clarabel's own
-share of the CPU (its setup and solve, without our building and reducing of the data). With
-``--cold-cpu S`` (the CPU seconds of a cold prediction, e.g. ``bench_predict.py``'s), also the
-floor that share puts under a cold prediction on 2 cores: the wall time of Clarabel alone,
-against issue 18's 60 s target. Cutting the rest (our Python and numpy) cannot go below it; only
-fewer or smaller programs can.
+convex programs solved in the SCP and in polishing, the seconds per program, Clarabel's own CPU
+(its setup and solve, without our building and reducing of the data) and the least wall time
+that much Clarabel needs on 2 cores: for all problems and variants, the floor under a cold
+prediction against issue 18's 60 s target. With ``--cold-cpu S`` (the CPU seconds of a cold
+prediction, e.g. ``bench_predict.py``'s), a sample's share of Clarabel is applied to that run
+instead. Cutting the rest (our Python and numpy) cannot go below the floor; only fewer or
+smaller programs can.
 """
 
 from __future__ import annotations
@@ -162,7 +163,10 @@ def main() -> None:
         f"{TALLY.solve / n * 1000:.1f})"
     )
     share = clarabel_s / cpu
-    print(f"Clarabel's share of the CPU: {share:.0%}")
+    print(
+        f"Clarabel's CPU: {clarabel_s:.1f} s, {share:.0%} of the CPU: this work needs at least "
+        f"{clarabel_s / CORES:.0f} s wall on {CORES} cores in Clarabel alone"
+    )
     if opts.cold_cpu:
         floor = share * opts.cold_cpu / CORES
         print(
